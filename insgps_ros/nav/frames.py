@@ -23,9 +23,9 @@ DCM_ROS_THESIS: FloatArray = np.array([
 
 def thesis_body_to_ros(vec_b: FloatArray) -> FloatArray:
     """A vector in thesis body axes -> the same vector in ROS body axes."""
-    return DCM_ROS_THESIS @ np.asarray(vec_b, dtype=float)
+    return DCM_ROS_THESIS @ np.asarray(vec_b, dtype=np.float64)
 
 
 def dcm_l_ros_from_dcm_l_b(dcm_l_b: FloatArray) -> FloatArray:
     """C_b^l (thesis body to ENU) -> C_ros^l (ROS body to ENU), the orientation ROS messages carry."""
-    return np.asarray(dcm_l_b, dtype=float) @ DCM_ROS_THESIS.T
+    return np.asarray(dcm_l_b, dtype=np.float64) @ DCM_ROS_THESIS.T
