@@ -1,0 +1,180 @@
+"""The project's own GNSS data types, shared by RINEX readers, receiver decoders and the core.
+
+Units are in the field names; a missing observable is ``nan``. Times are GPS ns since the GPS epoch
+(:mod:`insgps_ros.nav.gpstime`). Signals use RINEX 3 observation codes without the type letter:
+``"1C"`` is GPS L1 C/A, ``"2W"`` L2 P(Y), ``"5Q"`` L5 Q and so on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+import numpy.typing as npt
+
+from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
+
+FloatArray = npt.NDArray[np.float64]
+
+SPEED_OF_LIGHT_MPS = 299_792_458.0
+GPS_L1_HZ = 1_575.42e6
+GPS_L2_HZ = 1_227.60e6
+GPS_L5_HZ = 1_176.45e6
+
+
+class GnssSystem(IntEnum):
+    """Constellations; values equal insgps_msgs/SatelliteObservation SYSTEM_* constants."""
+
+    GPS = 1
+    SBAS = 2
+    GALILEO = 3
+    BEIDOU = 4
+    QZSS = 5
+    GLONASS = 6
+    IRNSS = 7
+
+    @property
+    def rinex_letter(self) -> str:
+        return _RINEX_LETTERS[self]
+
+    @classmethod
+    def from_rinex_letter(cls, letter: str) -> GnssSystem:
+        for system, sys_letter in _RINEX_LETTERS.items():
+            if sys_letter == letter:
+                return system
+        raise ValueError(f"unknown RINEX system letter {letter!r}")
+
+
+_RINEX_LETTERS = {
+    GnssSystem.GPS: "G", GnssSystem.SBAS: "S", GnssSystem.GALILEO: "E", GnssSystem.BEIDOU: "C",
+    GnssSystem.QZSS: "J", GnssSystem.GLONASS: "R", GnssSystem.IRNSS: "I",
+}
+
+
+class ReceiverRole(IntEnum):
+    """Values equal insgps_msgs/ObservationEpoch ROLE_* constants."""
+
+    REMOTE = 0
+    MASTER = 1
+    HEADING = 2
+
+
+@dataclass(slots=True)
+class SignalObservation:
+    """One signal of one satellite at one receiver epoch."""
+
+    system: GnssSystem
+    prn: int
+    signal: str                         # RINEX 3 code without type letter, e.g. "1C"
+    pseudorange_m: float = math.nan
+    carrier_phase_cycles: float = math.nan
+    doppler_hz: float = math.nan        # RINEX sign: positive for an approaching satellite
+    cn0_dbhz: float = math.nan
+    lock_time_s: float = math.nan
+    frequency_hz: float = math.nan
+    cycle_slip: bool = False            # loss of lock since the previous epoch (RINEX LLI bit 0)
+    half_cycle_resolved: bool = True
+    pseudorange_sigma_m: float = math.nan
+    carrier_phase_sigma_cycles: float = math.nan
+    doppler_sigma_hz: float = math.nan
+
+    @property
+    def sat_id(self) -> str:
+        """RINEX 3 satellite id, e.g. 'G05'."""
+        return f"{self.system.rinex_letter}{self.prn:02d}"
+
+
+@dataclass(slots=True)
+class ObservationEpoch:
+    """Everything one receiver measured at one epoch (the receiver's time tag)."""
+
+    gps_ns: int
+    observations: list[SignalObservation] = field(default_factory=list)
+    receiver_id: str = ""
+    role: ReceiverRole = ReceiverRole.REMOTE
+    epoch_flag: int = 0                 # RINEX epoch flag, 0 = OK
+    receiver_clock_bias_s: float = 0.0  # reported by the receiver, 0 when unknown
+    clock_bias_applied: bool = False
+    station_position_e_m: FloatArray | None = None
+
+    def signals(self, system: GnssSystem = GnssSystem.GPS,
+                signal: str = "1C") -> dict[int, SignalObservation]:
+        """The observations of one signal, keyed by PRN."""
+        return {o.prn: o for o in self.observations if o.system == system and o.signal == signal}
+
+
+@dataclass(frozen=True, slots=True)
+class GpsEphemeris:
+    """GPS LNAV broadcast ephemeris and clock (IS-GPS-200 subframes 1-3)."""
+
+    prn: int
+    week: int                           # full GPS week of toe (rollover resolved)
+    toe_s: float                        # seconds of week
+    toc_s: float
+    sqrt_a_sqrtm: float
+    eccentricity: float
+    i0_rad: float
+    omega0_rad: float
+    omega_rad: float
+    m0_rad: float
+    delta_n_radps: float
+    idot_radps: float
+    omega_dot_radps: float
+    cuc_rad: float
+    cus_rad: float
+    crc_m: float
+    crs_m: float
+    cic_rad: float
+    cis_rad: float
+    af0_s: float
+    af1_sps: float
+    af2_sps2: float
+    tgd_s: float
+    iode: int
+    iodc: int
+    health: int = 0
+    ura_m: float = 2.0
+    fit_interval_h: float = 4.0
+    transmission_tow_s: float = -1.0    # seconds of week, -1 when unknown
+
+    @property
+    def toe_gps_ns(self) -> int:
+        return from_week_tow(self.week, self.toe_s)
+
+    @property
+    def toc_gps_ns(self) -> int:
+        """Time of clock; toc may fall in the week before/after toe near a rollover."""
+        dt = self.toc_s - self.toe_s
+        week = self.week - 1 if dt > 302_400 else self.week + 1 if dt < -302_400 else self.week
+        return from_week_tow(week, self.toc_s)
+
+
+@dataclass(frozen=True, slots=True)
+class AntennaHeading:
+    """Heading (and pitch) of a dual-antenna / moving-base baseline, local level ENU."""
+
+    gps_ns: int
+    heading_rad: float                  # clockwise from North, [0, 2 pi)
+    pitch_rad: float = math.nan         # baseline elevation, positive up
+    heading_sigma_rad: float = math.nan
+    pitch_sigma_rad: float = math.nan
+    baseline_length_m: float = math.nan
+    baseline_enu_m: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    carrier_fixed: bool = False
+    receiver_id: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class TimePulse:
+    """The GPS time of the next 1PPS edge, as a receiver announces it (UBX TIM-TP)."""
+
+    pulse_gps_ns: int
+    quantization_error_s: float = 0.0
+    utc_based: bool = False
+
+
+def seconds_between(t1_ns: int, t0_ns: int) -> float:
+    """t1 - t0 in float seconds, exact for spans of any length the integers hold."""
+    return (t1_ns - t0_ns) / NS_PER_S
