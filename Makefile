@@ -41,7 +41,7 @@ test: check
 	$(VENV)/bin/pytest -q
 
 bench: setup
-	$(VENV)/bin/insgps bench
+	$(PY) benchmarks/run.py $(BENCH)
 
 clean:
 	rm -rf $(VENV) build .pytest_cache .mypy_cache .ruff_cache
