@@ -34,7 +34,7 @@ demo: setup
 	$(VENV)/bin/insgps demo
 
 check: setup
-	$(VENV)/bin/ruff check insgps_ros tests tools
+	$(VENV)/bin/ruff check insgps_ros tests tools benchmarks
 	$(VENV)/bin/mypy insgps_ros/nav
 
 test: check
