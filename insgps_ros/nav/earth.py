@@ -99,3 +99,80 @@ def normal_gravity_e(pos_e: FloatArray) -> FloatArray:
     """Normal gravity vector (gravitation plus centrifugal) in ECEF at pos_e, m/s^2."""
     lat, lon, h = ecef_to_geodetic(pos_e)
     return dcm_e_l(lat, lon) @ normal_gravity_l(lat, h)
+
+
+# --- Added for the inertial core (issue 3): rates and vectorized forms. ---------------------------
+
+def omega_ie_l(lat_rad: float) -> FloatArray:
+    """Earth rotation rate resolved in the local level frame (ENU), rad/s."""
+    return np.array([0.0, OMEGA_IE_RADPS * np.cos(lat_rad), OMEGA_IE_RADPS * np.sin(lat_rad)])
+
+
+def transport_rate_l(lat_rad: float, height_m: float, vel_l: FloatArray) -> FloatArray:
+    """omega_el^l: rotation rate of the ENU frame relative to e while moving at vel_l (ENU, m/s), rad/s.
+
+    [-v_N/(M+h), v_E/(N+h), v_E tan(lat)/(N+h)] (e.g. Groves 2013, eq. 5.44, in ENU axes).
+    """
+    m, n = radii_of_curvature(lat_rad)
+    return np.array([-vel_l[1] / (m + height_m), vel_l[0] / (n + height_m),
+                     vel_l[0] * np.tan(lat_rad) / (n + height_m)])
+
+
+def normal_gravity_l_array(lat_rad: FloatArray, height_m: FloatArray) -> FloatArray:
+    """normal_gravity_l for arrays of latitude and height: (..., 3) ENU, m/s^2 (same formula)."""
+    lat = np.asarray(lat_rad, dtype=np.float64)
+    h = np.asarray(height_m, dtype=np.float64)
+    s2 = np.sin(lat) ** 2
+    g0 = GAMMA_E_MPS2 * (1.0 + SOMIGLIANA_K * s2) / np.sqrt(1.0 - E2 * s2)
+    g = g0 * (1.0 - 2.0 / A_M * (1.0 + F + M_GRAV - 2.0 * F * s2) * h + 3.0 * h**2 / A_M**2)
+    g_north = -NORTH_GRAVITY_COEF_PER_S2 * h * np.sin(2.0 * lat)
+    return np.stack(np.broadcast_arrays(np.zeros_like(g), g_north, -g), axis=-1)
+
+
+def dcm_e_l_array(lat_rad: FloatArray, lon_rad: FloatArray) -> FloatArray:
+    """dcm_e_l for arrays: (..., 3, 3) C_l^e."""
+    lat = np.asarray(lat_rad, dtype=np.float64)
+    lon = np.asarray(lon_rad, dtype=np.float64)
+    slat, clat, slon, clon = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    out = np.empty((*np.broadcast(lat, lon).shape, 3, 3))
+    out[..., 0, 0] = -slon
+    out[..., 0, 1] = -slat * clon
+    out[..., 0, 2] = clat * clon
+    out[..., 1, 0] = clon
+    out[..., 1, 1] = -slat * slon
+    out[..., 1, 2] = clat * slon
+    out[..., 2, 0] = 0.0
+    out[..., 2, 1] = clat
+    out[..., 2, 2] = slat
+    return out
+
+
+def geodetic_to_ecef_array(lat_rad: FloatArray, lon_rad: FloatArray, height_m: FloatArray) -> FloatArray:
+    """geodetic_to_ecef for arrays: (..., 3) ECEF, m."""
+    lat = np.asarray(lat_rad, dtype=np.float64)
+    lon = np.asarray(lon_rad, dtype=np.float64)
+    h = np.asarray(height_m, dtype=np.float64)
+    slat, clat = np.sin(lat), np.cos(lat)
+    n = A_M / np.sqrt(1.0 - E2 * slat * slat)
+    return np.stack([(n + h) * clat * np.cos(lon), (n + h) * clat * np.sin(lon),
+                     (n * (1.0 - E2) + h) * slat], axis=-1)
+
+
+def ecef_to_geodetic_array(pos_e: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """ecef_to_geodetic for (..., 3) arrays off the polar axis; same iteration, fixed 6 rounds.
+
+    Six rounds of the fixed point converge to < 1e-14 rad for heights below 1000 km.
+    """
+    p_e = np.asarray(pos_e, dtype=np.float64)
+    x, y, z = p_e[..., 0], p_e[..., 1], p_e[..., 2]
+    lon = np.arctan2(y, x)
+    p = np.hypot(x, y)
+    lat = np.arctan2(z, p * (1.0 - E2))
+    for _ in range(6):
+        slat = np.sin(lat)
+        n = A_M / np.sqrt(1.0 - E2 * slat * slat)
+        h = p / np.cos(lat) - n
+        lat = np.arctan2(z, p * (1.0 - E2 * n / (n + h)))
+    slat = np.sin(lat)
+    h = p * np.cos(lat) + z * slat - A_M * np.sqrt(1.0 - E2 * slat * slat)
+    return lat, lon, h
