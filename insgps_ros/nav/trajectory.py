@@ -84,6 +84,12 @@ def climb(duration_s: float, path_angle_deg: float, ramp_s: float | None = None)
     return Segment("climb", duration_s, path_angle_deg, ramp_s)
 
 
+def _dense_eval(dense: Callable[[FloatArray], object]) -> Callable[[FloatArray], FloatArray]:
+    def evaluate(t: FloatArray) -> FloatArray:
+        return np.asarray(dense(t), dtype=np.float64)
+    return evaluate
+
+
 def _ramp_coeffs(a: float, b: float, duration: float) -> list[float]:
     """Power coefficients (highest first, degree 5) of a + (b-a) S(x), x = tau/duration."""
     d = b - a
@@ -237,9 +243,9 @@ class Trajectory:
         for t0, t1 in zip(self._breaks[:-1], self._breaks[1:], strict=True):
             sol = solve_ivp(rhs, (float(t0), float(t1)), y, method="DOP853", rtol=1e-13,
                             atol=[1e-16, 1e-16, 1e-10], dense_output=True)
-            if not sol.success:
+            if not sol.success or sol.sol is None:
                 raise NavError(f"trajectory: position integration failed on [{t0}, {t1}] s: {sol.message}")
-            self._pieces.append((float(t0), float(t1), sol.sol))
+            self._pieces.append((float(t0), float(t1), _dense_eval(sol.sol)))
             y = sol.y[:, -1]
 
     def _geodetic(self, t: FloatArray) -> FloatArray:
