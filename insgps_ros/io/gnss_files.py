@@ -1,0 +1,170 @@
+"""One entry point for GNSS files that users bring: RINEX, UBX, RTCM 3 (and recognising NMEA).
+
+:func:`sniff_format` decides by content, not by the file name: a RINEX header label (also inside
+gzip/bzip2/zip/.Z compression and Hatanaka compact RINEX), or the framing of receiver protocols,
+counted over the first 64 KiB with each frame's checksum verified (UBX Fletcher-8, RTCM 3 CRC-24Q,
+NMEA XOR). A log holding several protocols is classed by the binary protocol that fills the most
+bytes; NMEA (often interleaved in binary logs, and without raw data) only when no verified binary
+frame is found.
+
+The loaders dispatch on that format: RINEX goes to :mod:`insgps_ros.io.rinex`; UBX and RTCM 3 go to
+``insgps_ros.io.receiver_logs`` (imported only when needed). NMEA carries no raw observations or
+ephemerides and is refused for those, with the file named.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pynmeagps
+import pyrtcm
+import pyubx2
+
+from insgps_ros.io.errors import DataError
+from insgps_ros.io.rinex import read_nav, read_obs, read_obs_header
+from insgps_ros.io.rinex.source import open_rinex_text
+from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch, ReceiverRole
+
+FORMATS = ("rinex_obs", "rinex_nav", "ubx", "rtcm3", "nmea", "unknown")
+_SNIFF_BYTES = 64 * 1024
+_COMPRESSED_MAGIC = (b"\x1f\x8b", b"\x1f\x9d", b"BZh", b"PK\x03\x04")
+_NMEA_SENTENCE = re.compile(rb"\$([A-Z][A-Z0-9]{1,6}[^*\r\n$]{0,120})\*([0-9A-Fa-f]{2})")
+
+
+def sniff_format(path: str | Path) -> str:
+    """One of :data:`FORMATS`, decided by content. DataError if the file cannot be read."""
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            head = f.read(_SNIFF_BYTES)
+    except OSError as err:
+        raise DataError(f"{path}: cannot read: {err}") from err
+    rinex = _rinex_kind(path, head)
+    if rinex is not None:
+        return rinex
+    ubx, rtcm3 = _ubx_bytes(head), _rtcm3_bytes(head)
+    if ubx or rtcm3:
+        return "ubx" if ubx >= rtcm3 else "rtcm3"
+    return "nmea" if _nmea_bytes(head) else "unknown"
+
+
+def _rinex_kind(path: Path, head: bytes) -> str | None:
+    if head.startswith(_COMPRESSED_MAGIC):
+        try:
+            with open_rinex_text(path) as lines:
+                first = [line for _, line in zip(range(5), lines, strict=False)]
+        except DataError:
+            return None
+    else:
+        first = head[:2048].decode("latin-1").splitlines()[:5]
+    for line in first:
+        if not line.strip():
+            continue
+        label = line[60:80].strip()
+        if label == "CRINEX VERS   / TYPE":
+            return "rinex_obs"
+        if label == "RINEX VERSION / TYPE":
+            kind = line[20:21].upper()
+            if kind == "O":
+                return "rinex_obs"
+            if kind in ("N", "G", "H"):
+                return "rinex_nav"
+        return None
+    return None
+
+
+def _ubx_bytes(data: bytes) -> int:
+    covered, i = 0, data.find(b"\xb5\x62")
+    while 0 <= i <= len(data) - 8:
+        length = int.from_bytes(data[i + 4:i + 6], "little")
+        end = i + 8 + length
+        if end <= len(data) and pyubx2.calc_checksum(data[i + 2:end - 2]) == data[end - 2:end]:
+            covered += end - i
+            i = data.find(b"\xb5\x62", end)
+        else:
+            i = data.find(b"\xb5\x62", i + 1)
+    return covered
+
+
+def _rtcm3_bytes(data: bytes) -> int:
+    covered, i = 0, data.find(b"\xd3")
+    while 0 <= i <= len(data) - 6:
+        if data[i + 1] & 0xFC == 0:
+            length = ((data[i + 1] & 0x03) << 8) | data[i + 2]
+            end = i + 6 + length
+            if length > 0 and end <= len(data) and pyrtcm.calc_crc24q(data[i:end]) == 0:
+                covered += end - i
+                i = data.find(b"\xd3", end)
+                continue
+        i = data.find(b"\xd3", i + 1)
+    return covered
+
+
+def _nmea_bytes(data: bytes) -> int:
+    covered = 0
+    for match in _NMEA_SENTENCE.finditer(data):
+        content = match.group(1).decode("latin-1")
+        if pynmeagps.calc_checksum(content).upper() == match.group(2).decode().upper():
+            covered += match.end() - match.start()
+    return covered
+
+
+def _receiver_logs(path: Path, fmt: str) -> Any:
+    try:
+        return importlib.import_module("insgps_ros.io.receiver_logs")
+    except ModuleNotFoundError as err:
+        if err.name != "insgps_ros.io.receiver_logs":
+            raise
+        raise DataError(f"{path}: {fmt} files are not supported yet "
+                        "(insgps_ros.io.receiver_logs is missing)") from err
+
+
+def _refuse(path: Path, fmt: str, what: str) -> DataError:
+    if fmt == "nmea":
+        return DataError(f"{path}: NMEA holds no {what} (only receiver solutions)")
+    return DataError(f"{path}: format {fmt!r} holds no {what} (expected RINEX, UBX or RTCM 3)")
+
+
+def load_observation_epochs(path: str | Path, role: ReceiverRole,
+                            receiver_id: str = "") -> Iterator[ObservationEpoch]:
+    """Stream the observation epochs of a RINEX observation file or a UBX / RTCM 3 log."""
+    path = Path(path)
+    fmt = sniff_format(path)
+    if fmt == "rinex_obs":
+        return read_obs(path, role, receiver_id)
+    if fmt in ("ubx", "rtcm3"):
+        epochs: Iterator[ObservationEpoch] = _receiver_logs(path, fmt).observation_epochs(
+            path, role, receiver_id)
+        return epochs
+    raise _refuse(path, fmt, "observations")
+
+
+def load_gps_ephemerides(path: str | Path) -> list[GpsEphemeris]:
+    """The GPS broadcast ephemerides of a RINEX navigation file or a UBX / RTCM 3 log."""
+    path = Path(path)
+    fmt = sniff_format(path)
+    if fmt == "rinex_nav":
+        return read_nav(path)
+    if fmt in ("ubx", "rtcm3"):
+        ephemerides: list[GpsEphemeris] = _receiver_logs(path, fmt).gps_ephemerides(path)
+        return ephemerides
+    raise _refuse(path, fmt, "GPS ephemerides")
+
+
+def load_station_position(path: str | Path) -> npt.NDArray[np.float64] | None:
+    """The station's ECEF position in metres: RINEX header APPROX POSITION XYZ, or what a UBX /
+    RTCM 3 log reports (RTCM 1005/1006); None when the file gives none."""
+    path = Path(path)
+    fmt = sniff_format(path)
+    if fmt == "rinex_obs":
+        return read_obs_header(path).approx_position_e_m
+    if fmt in ("ubx", "rtcm3"):
+        position: npt.NDArray[np.float64] | None = _receiver_logs(path, fmt).station_position(path)
+        return position
+    raise _refuse(path, fmt, "station position")

@@ -1,0 +1,213 @@
+"""RINEX 2.11 / 3.x navigation files -> GPS LNAV ephemerides (:class:`GpsEphemeris`).
+
+Record layout (RINEX 3.04 table A6, RINEX 2.11 table A4): an epoch line (satellite, time of clock,
+af0 af1 af2) and seven "broadcast orbit" lines of four D19.12 numbers:
+
+==  ===========  ==========  ===========  ==========
+1   IODE         Crs         Delta n      M0
+2   Cuc          e           Cus          sqrt(A)
+3   Toe          Cic         OMEGA0       Cis
+4   i0           Crc         omega        OMEGA DOT
+5   IDOT         L2 codes    GPS week     L2 P flag
+6   accuracy     health      TGD          IODC
+7   Tx time      fit interval
+==  ===========  ==========  ===========  ==========
+
+Numbers may use ``D`` or ``E`` exponents and omit the leading zero. Records are found by their
+first line (a satellite id in column 1; continuation lines start with blanks), so records of
+other systems, whatever their length (GLONASS/SBAS 4 lines, GLONASS 3.05 5 lines), are read past.
+
+Rules (decided here, tested in tests/rinex):
+
+- Only GPS records become ephemerides. Other systems (Galileo, GLONASS, BeiDou, QZSS, SBAS, IRNSS)
+  are counted per system under ``stats.ignored`` (QZSS LNAV has the GPS layout but is another
+  system's satellite; the project's GpsEphemeris has no system field).
+- A GPS record with a missing line or an unreadable number in a field the orbit needs is skipped
+  and counted with its line (``strict=True`` raises instead). Spare fields are not read.
+- GPS week (continuous in RINEX, but some writers write it modulo 1024) is resolved to the full
+  week nearest the record's time of clock; the time of clock is GPS time.
+- Fit interval: RINEX gives hours; 0 or blank means unknown -> 4 h (the IS-GPS-200 normal value);
+  a value of 1 from writers that copy the subframe-2 fit flag -> 6 h (the shortest "more than
+  4 hours" interval).
+- Transmission time 0.9999e9 (RINEX 3 "unknown") or blank -> -1.
+- Exact duplicates (same PRN, toe week/time, IODE, IODC and identical elements — merged files repeat
+  records) are kept once, counted as ignored.
+- RINEX 4 navigation files are refused (different record structure).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from insgps_ros.io.errors import DataError
+from insgps_ros.io.rinex import timesys
+from insgps_ros.io.rinex.cursor import LineCursor
+from insgps_ros.io.rinex.header import RinexHeader, parse_header
+from insgps_ros.io.rinex.source import open_rinex_text
+from insgps_ros.io.rinex.stats import ReadStats
+from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris
+from insgps_ros.nav.gpstime import to_week_tow
+
+_FIELD = 19
+_GPS_ORBIT_LINES = 7
+_UNKNOWN_TX_TIME_S = 9.0e8   # RINEX 3: 0.9999e9 when the transmission time is unknown
+_SYSTEM_NAMES = {s.rinex_letter: s.name for s in GnssSystem}
+
+
+@dataclass
+class NavResult:
+    """What :func:`read_nav_file` found: the GPS ephemerides, the header, the counts."""
+
+    ephemerides: list[GpsEphemeris]
+    header: RinexHeader
+    stats: ReadStats
+    # Broadcast Klobuchar coefficients (GPSA/GPSB, RINEX 2 ION ALPHA/BETA), when given.
+    klobuchar_alpha: tuple[float, float, float, float] | None = None
+    klobuchar_beta: tuple[float, float, float, float] | None = None
+    ignored_by_system: dict[str, int] = field(default_factory=dict)
+
+
+def _number(text: str) -> float:
+    """A RINEX nav number ("-.839701388031D-03", " 5.1536E+03"); ValueError if unreadable."""
+    s = text.strip().replace("D", "E").replace("d", "e")
+    if not s:
+        raise ValueError("blank")
+    value = float(s)
+    if not math.isfinite(value):
+        raise ValueError(f"not finite: {text!r}")
+    return value
+
+
+def read_nav_file(path: str | Path, *, strict: bool = False) -> NavResult:
+    """Read a RINEX 2/3 navigation file; GPS LNAV records -> :class:`GpsEphemeris`."""
+    stats = ReadStats(str(path), strict=strict)
+    with open_rinex_text(path) as lines:
+        header, body, n_lines = parse_header(lines, path)
+        if header.file_type not in ("N", "G", "H"):
+            raise DataError(f"{path}:1: not a navigation file (RINEX file type {header.file_type!r})")
+        if not 2.0 <= header.version < 4.0:
+            raise DataError(f"{path}:1: RINEX navigation version {header.version} not supported "
+                            "(2.xx and 3.xx are)")
+        result = NavResult([], header, stats, klobuchar_alpha=header.klobuchar_alpha,
+                           klobuchar_beta=header.klobuchar_beta)
+        cursor = LineCursor(body, n_lines)
+        _read_records(cursor, result)
+    return result
+
+
+def _read_records(cur: LineCursor, result: NavResult) -> None:
+    header = result.header
+    stats = result.stats
+    rinex3 = header.is_rinex3
+    seen: set[GpsEphemeris] = set()
+    line = cur.next()
+    while line is not None:
+        if not line.strip():
+            stats.ignore("blank line")
+            line = cur.next()
+            continue
+        start = cur.line_no
+        if not _is_record_start(line, rinex3):
+            stats.skip("line outside a navigation record", start, repr(line[:40]))
+            line = cur.next()
+            continue
+        record = [line]
+        line = cur.next()
+        while line is not None and line.strip() and not _is_record_start(line, rinex3):
+            record.append(line)
+            line = cur.next()
+        letter = record[0][0] if rinex3 else header.system
+        if letter == " " and rinex3:
+            letter = "G"
+        if letter != "G":
+            name = _SYSTEM_NAMES.get(letter, letter)
+            stats.ignore(f"{name} records")
+            result.ignored_by_system[name] = result.ignored_by_system.get(name, 0) + 1
+            continue
+        try:
+            eph = _gps_record(record, rinex3)
+        except ValueError as err:
+            stats.skip("unreadable GPS record", start, str(err))
+            continue
+        if eph in seen:
+            stats.ignore("duplicate GPS records")
+            continue
+        seen.add(eph)
+        result.ephemerides.append(eph)
+        stats.records_read += 1
+
+
+def _is_record_start(line: str, rinex3: bool) -> bool:
+    if rinex3:
+        return line[0:1].isalpha()
+    return line[1:2].isdigit() and line[0:1] in (" ", "1", "2", "3")
+
+
+def _gps_record(record: list[str], rinex3: bool) -> GpsEphemeris:
+    """Decode one GPS record; ValueError naming the field that is missing or unreadable."""
+    if len(record) < _GPS_ORBIT_LINES + 1:
+        raise ValueError(f"record has {len(record)} lines, a GPS record has 8")
+    first = record[0]
+    if rinex3:
+        prn_text = first[1:3]
+        date = (first[4:8], first[9:11], first[12:14], first[15:17], first[18:20], first[21:23])
+        clock_start, orbit_start = 23, 4
+    else:
+        prn_text = first[0:2]
+        date = (first[3:5], first[6:8], first[9:11], first[12:14], first[15:17], first[17:22])
+        clock_start, orbit_start = 22, 3
+    try:
+        prn = int(prn_text)
+        year = int(date[0])
+        if not rinex3:
+            year = timesys.full_year(year)
+        sec_ns = timesys.seconds_text_to_ns(date[5])
+        toc_ns = timesys.to_gps_ns(year, int(date[1]), int(date[2]), int(date[3]), int(date[4]),
+                                   sec_ns, "GPS")
+    except ValueError as err:
+        raise ValueError(f"bad satellite/epoch {first[:23]!r}: {err}") from err
+
+    def field_value(line_index: int, slot: int, name: str, optional: bool = False) -> float:
+        if line_index == 0:
+            start = clock_start + slot * _FIELD
+            text = first[start:start + _FIELD]
+        else:
+            line = record[line_index] if line_index < len(record) else ""
+            start = orbit_start + slot * _FIELD
+            text = line[start:start + _FIELD]
+        try:
+            return _number(text)
+        except ValueError as err:
+            if optional:
+                return math.nan
+            raise ValueError(f"field {name} (orbit line {line_index}) = {text.strip()!r}: {err}") from err
+
+    toc_week, toc_tow = to_week_tow(toc_ns)
+    week_field = int(field_value(5, 2, "GPS week"))
+    week = toc_week + ((week_field - toc_week + 512) % 1024) - 512
+    fit = field_value(7, 1, "fit interval", optional=True)
+    if not math.isfinite(fit) or fit == 0.0:
+        fit = 4.0
+    elif fit == 1.0:
+        fit = 6.0
+    tx = field_value(7, 0, "transmission time", optional=True)
+    if not math.isfinite(tx) or abs(tx) >= _UNKNOWN_TX_TIME_S:
+        tx = -1.0
+    health = field_value(6, 1, "SV health")
+    return GpsEphemeris(
+        prn=prn, week=week, toe_s=field_value(3, 0, "Toe"), toc_s=toc_tow,
+        sqrt_a_sqrtm=field_value(2, 3, "sqrt(A)"), eccentricity=field_value(2, 1, "e"),
+        i0_rad=field_value(4, 0, "i0"), omega0_rad=field_value(3, 2, "OMEGA0"),
+        omega_rad=field_value(4, 2, "omega"), m0_rad=field_value(1, 3, "M0"),
+        delta_n_radps=field_value(1, 2, "Delta n"), idot_radps=field_value(5, 0, "IDOT"),
+        omega_dot_radps=field_value(4, 3, "OMEGA DOT"), cuc_rad=field_value(2, 0, "Cuc"),
+        cus_rad=field_value(2, 2, "Cus"), crc_m=field_value(4, 1, "Crc"),
+        crs_m=field_value(1, 1, "Crs"), cic_rad=field_value(3, 1, "Cic"),
+        cis_rad=field_value(3, 3, "Cis"), af0_s=field_value(0, 0, "af0"),
+        af1_sps=field_value(0, 1, "af1"), af2_sps2=field_value(0, 2, "af2"),
+        tgd_s=field_value(6, 2, "TGD"), iode=int(field_value(1, 0, "IODE")),
+        iodc=int(field_value(6, 3, "IODC")), health=int(health),
+        ura_m=field_value(6, 0, "SV accuracy"), fit_interval_h=fit, transmission_tow_s=tx,
+    )

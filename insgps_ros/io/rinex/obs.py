@@ -1,0 +1,109 @@
+"""RINEX observation files (2.11 and 3.x) -> a stream of :class:`ObservationEpoch`.
+
+The file is read line by line as it is iterated (constant memory for any file size): open it
+with :func:`read_obs`, iterate, and look at :attr:`ObsReader.stats` for what was skipped and why.
+The version in the header chooses the body reader (:mod:`.obs2` or :mod:`.obs3`).
+Each epoch's ``gps_ns`` is the receiver's time tag converted to GPS time exactly
+(:mod:`.timesys`); observations that are blank in the file are simply absent (or ``nan`` in a
+signal that has other observables).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator, Iterable, Iterator
+from pathlib import Path
+from types import TracebackType
+
+from insgps_ros.io.errors import DataError
+from insgps_ros.io.rinex import obs2, obs3
+from insgps_ros.io.rinex.cursor import LineCursor
+from insgps_ros.io.rinex.header import HeaderParser, RinexHeader, parse_header
+from insgps_ros.io.rinex.obs_layout import ObsContext, ObsEvent
+from insgps_ros.io.rinex.source import open_rinex_text
+from insgps_ros.io.rinex.stats import ReadStats
+from insgps_ros.nav.gnss.types import GnssSystem, ObservationEpoch, ReceiverRole
+
+SUPPORTED_VERSIONS = (2.0, 4.0)   # [2.0, 4.0): RINEX 2.xx and 3.xx observation files
+
+
+def read_obs_header(path: str | Path) -> RinexHeader:
+    """The header of a RINEX observation file. DataError for a file that is not one."""
+    with open_rinex_text(path) as lines:
+        header, _, _ = parse_header(lines, path)
+    _check_obs_header(header)
+    return header
+
+
+def _check_obs_header(header: RinexHeader) -> None:
+    if header.file_type != "O":
+        raise DataError(f"{header.path}:1: not an observation file (RINEX file type "
+                        f"{header.file_type!r})")
+    if not SUPPORTED_VERSIONS[0] <= header.version < SUPPORTED_VERSIONS[1]:
+        raise DataError(f"{header.path}:1: RINEX observation version {header.version} not supported "
+                        "(2.xx and 3.xx are)")
+    if not header.obs_types:
+        raise DataError(f"{header.path}:{header.end_line}: header lists no observation types")
+
+
+class ObsReader(Iterator[ObservationEpoch]):
+    """Iterator over the epochs of one RINEX observation file.
+
+    ``header`` is read when the reader is made (DataError for a bad file). The body is read lazily
+    as epochs are requested; ``stats`` counts what was skipped (``strict=True`` raises a DataError
+    at the first bad record instead); ``events`` lists epoch-flag 2-5 events. ``systems`` limits the
+    output to some constellations (others are read past without decoding).
+    """
+
+    def __init__(self, path: str | Path, role: ReceiverRole = ReceiverRole.REMOTE,
+                 receiver_id: str = "", *, strict: bool = False,
+                 systems: Iterable[GnssSystem] | None = None) -> None:
+        self.path = Path(path)
+        self.header = read_obs_header(self.path)
+        self.stats = ReadStats(str(self.path), strict=strict)
+        self.events: list[ObsEvent] = []
+        self._role = role
+        self._receiver_id = receiver_id
+        self._systems = None if systems is None else frozenset(s.rinex_letter for s in systems)
+        self._epochs: Generator[ObservationEpoch, None, None] | None = None
+
+    def __iter__(self) -> ObsReader:
+        return self
+
+    def __next__(self) -> ObservationEpoch:
+        if self._epochs is None:
+            self._epochs = self._read()
+        return next(self._epochs)
+
+    def _read(self) -> Generator[ObservationEpoch, None, None]:
+        with open_rinex_text(self.path) as lines:
+            header, body, n_lines = parse_header(lines, self.path)
+            _check_obs_header(header)
+            self.header = header          # the live header: event records update it
+            ctx = ObsContext(header, HeaderParser(header), self.stats, self._role,
+                             self._receiver_id, self._systems)
+            self.events = ctx.events
+            cursor = LineCursor(body, n_lines)
+            reader = obs3.read_epochs if header.is_rinex3 else obs2.read_epochs
+            yield from reader(cursor, ctx)
+
+    def close(self) -> None:
+        """Stop reading and release the file (also done when the iterator is exhausted)."""
+        if self._epochs is not None:
+            self._epochs.close()
+
+    def __enter__(self) -> ObsReader:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+def read_obs(path: str | Path, role: ReceiverRole = ReceiverRole.REMOTE, receiver_id: str = "", *,
+             strict: bool = False, systems: Iterable[GnssSystem] | None = None) -> ObsReader:
+    """Stream the epochs of a RINEX 2.11/3.x observation file (plain or compressed).
+
+    Returns an :class:`ObsReader` (an iterator of :class:`ObservationEpoch`; see its ``header``,
+    ``stats`` and ``events``).
+    """
+    return ObsReader(path, role, receiver_id, strict=strict, systems=systems)
