@@ -1,0 +1,247 @@
+"""GPS satellite position, velocity and clock from the broadcast (LNAV) ephemeris, IS-GPS-200.
+
+Frames and units: positions ``pos_e`` in metres in WGS-84 ECEF *at the epoch of evaluation* (the
+ECEF frame of the instant given; the Earth-rotation correction for signal transit is applied in
+:mod:`insgps_ros.nav.gnss.propagation`), velocities ``vel_e`` in m/s (time derivative of that
+ECEF position), clock offsets in seconds, drifts in s/s. Times are GPS ns (:mod:`gpstime`).
+
+The orbit follows IS-GPS-200 Table 20-IV (Kepler elements, mean-motion correction, the six
+harmonic corrections, rate of inclination and of right ascension); the velocity is the analytic
+time derivative of those same expressions (tested against a numerical derivative). The satellite
+clock follows IS-GPS-200 20.3.3.3.3: polynomial af0, af1, af2 about toc, the relativistic term
+F e sqrt(A) sin(E_k), and, for single-frequency L1 C/A users, minus the group delay TGD.
+Constants are those of the ICD (mu = 3.986005e14, Omega_e = 7.2921151467e-5), not WGS-84's
+GM = 3.986004418e14: the control segment fits the broadcast elements with the ICD values.
+
+Selection (:class:`EphemerisStore`): health, fit interval, time of ephemeris nearest the epoch,
+IODE/IODC consistency, duplicate removal and, for real-time use, only data sets already
+transmitted. Times are absolute GPS ns, so week rollover is exact when the record's week is the
+full week of toe; ``tk`` is additionally folded into +-302400 s as IS-GPS-200 prescribes, which
+repairs records that carry the week of transmission instead of the week of toe.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from insgps_ros.nav.errors import NavError
+from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris
+from insgps_ros.nav.gpstime import NS_PER_S, SECONDS_PER_WEEK
+
+log = logging.getLogger(__name__)
+
+GPS_MU_M3PS2 = 3.986005e14              # IS-GPS-200 20.3.3.4.3
+GPS_OMEGA_E_RADPS = 7.2921151467e-5     # IS-GPS-200 20.3.3.4.3
+RELATIVISTIC_F_SPSQRTM = -4.442807633e-10   # F = -2 sqrt(mu) / c^2, IS-GPS-200 20.3.3.3.3.1
+HALF_WEEK_S = SECONDS_PER_WEEK / 2
+_KEPLER_TOL_RAD = 1e-14
+_KEPLER_MAX_ITER = 30
+
+
+@dataclass(frozen=True, slots=True)
+class SatelliteState:
+    """Position, velocity and clock of one satellite at one instant (GPS time ``gps_ns``)."""
+
+    prn: int
+    gps_ns: int
+    pos_e: FloatArray               # m, ECEF of the instant gps_ns
+    vel_e: FloatArray               # m/s
+    clock_bias_s: float             # dt^s: satellite clock minus GPS time, incl. relativity, minus TGD
+    clock_drift_sps: float          # d(dt^s)/dt
+    iode: int
+    ura_m: float
+
+
+def _fold_half_week(dt_s: float) -> float:
+    """IS-GPS-200 20.3.3.4.3: account for beginning or end of week crossovers."""
+    if dt_s > HALF_WEEK_S:
+        return dt_s - SECONDS_PER_WEEK
+    if dt_s < -HALF_WEEK_S:
+        return dt_s + SECONDS_PER_WEEK
+    return dt_s
+
+
+def solve_kepler(mean_anomaly_rad: float, eccentricity: float) -> float:
+    """Eccentric anomaly E from M = E - e sin E (Newton's method, converged to 1e-14 rad)."""
+    ecc_anomaly = mean_anomaly_rad
+    for _ in range(_KEPLER_MAX_ITER):
+        step = (ecc_anomaly - eccentricity * math.sin(ecc_anomaly) - mean_anomaly_rad) / (
+            1.0 - eccentricity * math.cos(ecc_anomaly))
+        ecc_anomaly -= step
+        if abs(step) < _KEPLER_TOL_RAD:
+            return ecc_anomaly
+    raise NavError(f"Kepler's equation did not converge: M={mean_anomaly_rad!r} e={eccentricity!r}")
+
+
+def time_from_toe_s(eph: GpsEphemeris, gps_ns: int) -> float:
+    """t - toe in seconds, folded into +-302400 s (IS-GPS-200 20.3.3.4.3)."""
+    return _fold_half_week((gps_ns - eph.toe_gps_ns) / NS_PER_S)
+
+
+def time_from_toc_s(eph: GpsEphemeris, gps_ns: int) -> float:
+    """t - toc in seconds, folded into +-302400 s (IS-GPS-200 20.3.3.3.3.1)."""
+    return _fold_half_week((gps_ns - eph.toc_gps_ns) / NS_PER_S)
+
+
+def satellite_state(eph: GpsEphemeris, gps_ns: int, *, apply_tgd: bool = True) -> SatelliteState:
+    """Satellite position, velocity and clock at GPS time ``gps_ns`` (IS-GPS-200 Table 20-IV).
+
+    ``gps_ns`` is the GPS system time of *transmission*. ``apply_tgd`` subtracts TGD, the L1 C/A
+    single-frequency group delay correction (IS-GPS-200 20.3.3.3.3.2); turn it off for an
+    ionosphere-free L1/L2 combination.
+    """
+    if eph.sqrt_a_sqrtm <= 0.0 or not 0.0 <= eph.eccentricity < 1.0:
+        raise NavError(f"G{eph.prn:02d} toe {eph.toe_s}: invalid orbit sqrtA={eph.sqrt_a_sqrtm!r} "
+                       f"e={eph.eccentricity!r}")
+    tk = time_from_toe_s(eph, gps_ns)
+    a = eph.sqrt_a_sqrtm ** 2
+    e = eph.eccentricity
+    n = math.sqrt(GPS_MU_M3PS2 / a**3) + eph.delta_n_radps
+    ek = solve_kepler(eph.m0_rad + n * tk, e)
+    sin_e, cos_e = math.sin(ek), math.cos(ek)
+    one_m_ecos = 1.0 - e * cos_e
+    nu = math.atan2(math.sqrt(1.0 - e * e) * sin_e, cos_e - e)
+    phi = nu + eph.omega_rad
+    s2, c2 = math.sin(2.0 * phi), math.cos(2.0 * phi)
+    du = eph.cus_rad * s2 + eph.cuc_rad * c2
+    dr = eph.crs_m * s2 + eph.crc_m * c2
+    di = eph.cis_rad * s2 + eph.cic_rad * c2
+    u = phi + du
+    r = a * one_m_ecos + dr
+    inc = eph.i0_rad + di + eph.idot_radps * tk
+    omega_dot = eph.omega_dot_radps - GPS_OMEGA_E_RADPS
+    node = eph.omega0_rad + omega_dot * tk - GPS_OMEGA_E_RADPS * eph.toe_s
+    xp, yp = r * math.cos(u), r * math.sin(u)
+    sin_n, cos_n = math.sin(node), math.cos(node)
+    sin_i, cos_i = math.sin(inc), math.cos(inc)
+    pos_e = np.array([xp * cos_n - yp * cos_i * sin_n, xp * sin_n + yp * cos_i * cos_n, yp * sin_i])
+
+    # Time derivatives of the same expressions.
+    e_dot = n / one_m_ecos
+    phi_dot = math.sqrt(1.0 - e * e) * e_dot / one_m_ecos
+    u_dot = phi_dot * (1.0 + 2.0 * (eph.cus_rad * c2 - eph.cuc_rad * s2))
+    r_dot = a * e * sin_e * e_dot + 2.0 * phi_dot * (eph.crs_m * c2 - eph.crc_m * s2)
+    i_dot = eph.idot_radps + 2.0 * phi_dot * (eph.cis_rad * c2 - eph.cic_rad * s2)
+    xp_dot = r_dot * math.cos(u) - yp * u_dot
+    yp_dot = r_dot * math.sin(u) + xp * u_dot
+    vel_e = np.array([
+        xp_dot * cos_n - yp_dot * cos_i * sin_n + yp * sin_i * sin_n * i_dot - pos_e[1] * omega_dot,
+        xp_dot * sin_n + yp_dot * cos_i * cos_n - yp * sin_i * cos_n * i_dot + pos_e[0] * omega_dot,
+        yp_dot * sin_i + yp * cos_i * i_dot,
+    ])
+
+    tc = time_from_toc_s(eph, gps_ns)
+    rel_s = RELATIVISTIC_F_SPSQRTM * e * eph.sqrt_a_sqrtm * sin_e
+    rel_dot = RELATIVISTIC_F_SPSQRTM * e * eph.sqrt_a_sqrtm * cos_e * e_dot
+    clock = eph.af0_s + eph.af1_sps * tc + eph.af2_sps2 * tc * tc + rel_s
+    if apply_tgd:
+        clock -= eph.tgd_s
+    drift = eph.af1_sps + 2.0 * eph.af2_sps2 * tc + rel_dot
+    return SatelliteState(eph.prn, int(gps_ns), pos_e, vel_e, clock, drift, eph.iode, eph.ura_m)
+
+
+def satellite_clock_bias_s(eph: GpsEphemeris, gps_ns: int, *, apply_tgd: bool = True) -> float:
+    """dt^s at GPS time ``gps_ns`` (see :func:`satellite_state`)."""
+    return satellite_state(eph, gps_ns, apply_tgd=apply_tgd).clock_bias_s
+
+
+def transmission_gps_ns(eph: GpsEphemeris, satellite_time_ns: int) -> int:
+    """GPS time of transmission from the satellite's own clock reading (IS-GPS-200 20.3.3.3.3.1).
+
+    t = t_sv - dt^s(t); one fixed-point step is exact to < 1 ps because dt^s changes by < 1e-10 s/s.
+    """
+    bias = satellite_clock_bias_s(eph, satellite_time_ns)
+    t = satellite_time_ns - round(bias * NS_PER_S)
+    bias = satellite_clock_bias_s(eph, t)
+    return satellite_time_ns - round(bias * NS_PER_S)
+
+
+@dataclass(frozen=True, slots=True)
+class SelectionPolicy:
+    """How :class:`EphemerisStore` picks a data set; values come from config/gnss.yaml."""
+
+    use_unhealthy: bool
+    fit_margin_s: float              # accepted beyond half the fit interval
+    realtime: bool                   # only data sets whose transmission time is <= the epoch
+
+
+class EphemerisStore:
+    """GPS ephemerides by PRN with selection by toe, health, IODE and fit interval.
+
+    ``add`` refuses (and counts, see ``rejected``) data sets that cannot be right: IODE differing
+    from the 8 least significant bits of IODC (a set cut over mid-upload, IS-GPS-200 20.3.4.4),
+    invalid orbits; it drops exact duplicates (same PRN, toe, IODE) that arrive from several
+    receivers or repeated broadcasts.
+    """
+
+    def __init__(self, policy: SelectionPolicy, ephemerides: Iterable[GpsEphemeris] = ()) -> None:
+        self.policy = policy
+        self._by_prn: dict[int, list[GpsEphemeris]] = {}
+        self.rejected: Counter[str] = Counter()
+        for eph in ephemerides:
+            self.add(eph)
+
+    def add(self, eph: GpsEphemeris) -> bool:
+        """Store one data set; False (and counted) when refused or a duplicate."""
+        if eph.sqrt_a_sqrtm <= 0.0 or not 0.0 <= eph.eccentricity < 1.0:
+            self.rejected["invalid orbit"] += 1
+            log.warning("G%02d toe %.0f: invalid orbit sqrtA=%r e=%r, ignored", eph.prn, eph.toe_s,
+                        eph.sqrt_a_sqrtm, eph.eccentricity)
+            return False
+        if eph.iodc >= 0 and (eph.iodc & 0xFF) != eph.iode:
+            self.rejected["IODE/IODC mismatch"] += 1
+            log.warning("G%02d toe %.0f: IODE %d does not match IODC %d, ignored", eph.prn, eph.toe_s,
+                        eph.iode, eph.iodc)
+            return False
+        sets = self._by_prn.setdefault(eph.prn, [])
+        for old in sets:
+            if old.toe_gps_ns == eph.toe_gps_ns and old.iode == eph.iode:
+                self.rejected["duplicate"] += 1
+                return False
+        sets.append(eph)
+        sets.sort(key=lambda x: (x.toe_gps_ns, x.transmission_tow_s))
+        return True
+
+    @property
+    def prns(self) -> list[int]:
+        return sorted(self._by_prn)
+
+    def __len__(self) -> int:
+        return sum(len(v) for v in self._by_prn.values())
+
+    def all(self, prn: int) -> list[GpsEphemeris]:
+        return list(self._by_prn.get(prn, []))
+
+    def select(self, prn: int, gps_ns: int) -> GpsEphemeris | None:
+        """The data set to use for ``prn`` at ``gps_ns``, or None when none is valid.
+
+        Among healthy sets whose fit interval covers the epoch (|t - toe| <= fit/2 + margin), the
+        one with toe nearest the epoch; on a tie (an upload with a new IODE for the same toe) the
+        one transmitted last.
+        """
+        best: GpsEphemeris | None = None
+        best_key: tuple[float, float] | None = None
+        for eph in self._by_prn.get(prn, []):
+            if eph.health != 0 and not self.policy.use_unhealthy:
+                continue
+            dt = abs(time_from_toe_s(eph, gps_ns))
+            if dt > eph.fit_interval_h * 1800.0 + self.policy.fit_margin_s:
+                continue
+            if self.policy.realtime and eph.transmission_tow_s >= 0.0:
+                tx_from_toe_s = _fold_half_week(eph.transmission_tow_s - eph.toe_s)
+                if time_from_toe_s(eph, gps_ns) < tx_from_toe_s:
+                    continue        # not yet broadcast at this epoch
+            key = (dt, -eph.transmission_tow_s)
+            if best_key is None or key < best_key:
+                best, best_key = eph, key
+        return best
+
+    def state(self, prn: int, gps_ns: int) -> SatelliteState | None:
+        eph = self.select(prn, gps_ns)
+        return None if eph is None else satellite_state(eph, gps_ns)

@@ -1,0 +1,478 @@
+"""Stand-alone GPS solutions: single-point positioning, DGPS by DD pseudorange, DD-Doppler velocity.
+
+For initialisation and comparison (issue 4 item 5). Frames and units: ECEF metres and m/s;
+covariances and DOPs also given in the local level frame (ENU) at the solution; clocks as range
+(m) and range rate (m/s).
+
+- SPP: iterated weighted least squares on (r_r, c dT_r) with eq. 4.1, broadcast clock, Klobuchar
+  ionosphere and Saastamoinen/Niell troposphere; velocity and clock drift from the Doppler (eqs.
+  4.4, 4.5) at the SPP position.
+- DGPS: generalised least squares on the remote position with the DD pseudoranges and their full
+  covariance (eqs. 4.6, 4.9, 5.18); DD-Doppler velocity likewise (eqs. 4.8, 4.10, 5.19).
+- Fault detection and exclusion (RAIM): the weighted sum of squared residuals is chi-square with
+  n - u degrees of freedom when the error model holds; it is tested at the false-alarm probability
+  of config. On failure every single-satellite exclusion is tried (for DD, excluding the reference
+  satellite re-references the set) and the one with the smallest statistic kept if it passes;
+  repeated up to ``max_exclusions``. With zero redundancy nothing can be tested and the solution
+  says so (``fde.tested`` False).
+- DOPs: SPP from the unit-weight geometry (GDOP, PDOP, HDOP, VDOP, TDOP); for DGPS the same
+  definitions applied to (H^T Q^-1 H)^-1 with Q the DD cofactor matrix of unit-weight single
+  differences, so that they scale the single-difference sigma to position sigma.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
+from scipy import stats
+
+from insgps_ros.nav import earth
+from insgps_ros.nav.errors import NavError
+from insgps_ros.nav.gnss import observables
+from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.propagation import (
+    KlobucharCoefficients,
+    SignalPath,
+    StandardAtmosphere,
+    day_of_year,
+    elevation_sigma,
+    klobuchar_delay_m,
+    path_from_pseudorange,
+    repoint,
+    tropo_delay_m,
+)
+from insgps_ros.nav.gnss.types import (
+    GPS_L1_HZ,
+    FloatArray,
+    GnssSystem,
+    ObservationEpoch,
+)
+from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS
+
+log = logging.getLogger(__name__)
+
+_NEAR_CENTRE_M = 1.0e6      # below this radius the position is not yet an Earth-surface fix
+
+
+@dataclass(frozen=True, slots=True)
+class SolverConfig:
+    """Settings of the stand-alone solutions (config/gnss.yaml, node ``gnss``)."""
+
+    elevation_mask_rad: float
+    pseudorange_sigma_floor_m: float
+    pseudorange_sigma_elevation_m: float
+    range_rate_sigma_floor_mps: float
+    range_rate_sigma_elevation_mps: float
+    max_iterations: int
+    convergence_m: float
+    false_alarm_probability: float
+    max_exclusions: int
+    apply_ionosphere: bool
+    apply_troposphere: bool
+    atmosphere: StandardAtmosphere
+    tropo_mapping: str
+    klobuchar_default: KlobucharCoefficients
+    signal: str = "1C"
+
+
+@dataclass
+class FdeReport:
+    """Outcome of the global test and of the exclusions."""
+
+    tested: bool = False
+    statistic: float = math.nan
+    threshold: float = math.nan
+    dof: int = 0
+    passed: bool = True
+    excluded: dict[int, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class Dops:
+    gdop: float
+    pdop: float
+    hdop: float
+    vdop: float
+    tdop: float
+
+
+def _dops_from_cofactor(q_e: FloatArray, pos_e: FloatArray) -> Dops:
+    lat, lon, _ = earth.ecef_to_geodetic(pos_e)
+    r = earth.dcm_e_l(lat, lon)
+    q_l = r.T @ q_e[:3, :3] @ r
+    tdop = math.sqrt(q_e[3, 3]) if q_e.shape[0] > 3 else math.nan
+    pdop = math.sqrt(float(np.trace(q_l)))
+    gdop = math.sqrt(pdop**2 + tdop**2) if math.isfinite(tdop) else pdop
+    return Dops(gdop, pdop, math.sqrt(q_l[0, 0] + q_l[1, 1]), math.sqrt(q_l[2, 2]), tdop)
+
+
+def cov_enu(cov_e: FloatArray, pos_e: FloatArray) -> FloatArray:
+    """3x3 ECEF covariance -> ENU at pos_e."""
+    lat, lon, _ = earth.ecef_to_geodetic(pos_e)
+    r = earth.dcm_e_l(lat, lon)
+    return np.asarray(r.T @ cov_e[:3, :3] @ r, dtype=np.float64)
+
+
+def _inv(matrix: FloatArray) -> FloatArray:
+    return np.asarray(np.linalg.inv(matrix), dtype=np.float64)
+
+
+def chi2_threshold(false_alarm_probability: float, dof: int) -> float:
+    return float(stats.chi2.ppf(1.0 - false_alarm_probability, dof))
+
+
+_S = TypeVar("_S")
+
+
+def _with_fde(solve: Callable[[frozenset[int]], tuple[_S, float, int]], candidates: Sequence[int],
+              pfa: float, max_exclusions: int) -> tuple[_S, FdeReport]:
+    """Run ``solve(excluded)`` -> (solution, statistic, dof) with chi-square FDE on top."""
+    excluded: frozenset[int] = frozenset()
+    sol, stat, dof = solve(excluded)
+    report = FdeReport()
+    for _ in range(max_exclusions + 1):
+        report.dof = dof
+        report.statistic = stat
+        if dof < 1:
+            report.tested = False
+            report.passed = True
+            break
+        report.tested = True
+        report.threshold = chi2_threshold(pfa, dof)
+        report.passed = stat <= report.threshold
+        if report.passed or len(excluded) >= max_exclusions:
+            break
+        best: tuple[float, frozenset[int], _S, float, int] | None = None
+        for prn in candidates:
+            if prn in excluded:
+                continue
+            trial = excluded | {prn}
+            try:
+                t_sol, t_stat, t_dof = solve(trial)
+            except NavError:
+                continue
+            if t_dof < 1:
+                continue
+            # compare statistics normalised by their own threshold (dof may differ)
+            score = t_stat / chi2_threshold(pfa, t_dof)
+            if best is None or score < best[0]:
+                best = (score, trial, t_sol, t_stat, t_dof)
+        if best is None:
+            break
+        _, excluded, sol, stat, dof = best
+    report.excluded = {p: "FDE: largest contribution to the chi-square test" for p in sorted(excluded)}
+    return sol, report
+
+
+# --- single point positioning ------------------------------------------------------------------
+
+@dataclass
+class SppSolution:
+    gps_ns: int
+    pos_e: FloatArray
+    clock_bias_m: float
+    cov_e: FloatArray                    # 4x4: position (m^2) and clock (m^2)
+    prns: tuple[int, ...]
+    residuals_m: dict[int, float]
+    test_statistic: float
+    dof: int
+    dops: Dops
+    iterations: int
+    paths: dict[int, SignalPath]
+    vel_e: FloatArray | None = None
+    clock_drift_mps: float = math.nan
+    vel_cov_e: FloatArray | None = None
+    range_rate_residuals_mps: dict[int, float] = field(default_factory=dict)
+    fde: FdeReport = field(default_factory=FdeReport)
+    velocity_fde: FdeReport = field(default_factory=FdeReport)
+    skipped: Counter[str] = field(default_factory=Counter)
+
+
+def _atmosphere_m(path: SignalPath, pos_e: FloatArray, gps_ns: int, config: SolverConfig,
+                  iono: KlobucharCoefficients) -> float:
+    if float(np.linalg.norm(pos_e)) < _NEAR_CENTRE_M:
+        return 0.0
+    lat, lon, h = earth.ecef_to_geodetic(pos_e)
+    delay = 0.0
+    if config.apply_ionosphere:
+        delay += klobuchar_delay_m(iono, lat, lon, path.elevation_rad, path.azimuth_rad, gps_ns)
+    if config.apply_troposphere:
+        delay += tropo_delay_m(lat, h, path.elevation_rad, day_of_year(gps_ns, DEFAULT_LEAP_SECONDS),
+                               config.atmosphere, config.tropo_mapping)
+    return delay
+
+
+def _spp_once(epoch: ObservationEpoch, base_paths: dict[int, SignalPath], pseudoranges: dict[int, float],
+              excluded: frozenset[int], config: SolverConfig, iono: KlobucharCoefficients,
+              initial_e: FloatArray) -> SppSolution:
+    x = np.zeros(4)
+    x[:3] = initial_e
+    paths: dict[int, SignalPath] = {}
+    used: list[int] = []
+    h = np.zeros((0, 4))
+    w = np.zeros(0)
+    resid = np.zeros(0)
+    for iteration in range(1, config.max_iterations + 1):  # noqa: B007 -- reported below
+        near_centre = float(np.linalg.norm(x[:3])) < _NEAR_CENTRE_M
+        rows: list[FloatArray] = []
+        res: list[float] = []
+        wts: list[float] = []
+        used = []
+        for prn, base in base_paths.items():
+            if prn in excluded:
+                continue
+            path = repoint(base, x[:3])
+            if not near_centre and path.elevation_rad < config.elevation_mask_rad:
+                continue
+            pred, grad = observables.predicted_pseudorange_m(
+                path, x[:3], x[3], _atmosphere_m(path, x[:3], epoch.gps_ns, config, iono))
+            sigma = elevation_sigma(path.elevation_rad, config.pseudorange_sigma_floor_m,
+                                    config.pseudorange_sigma_elevation_m)
+            rows.append(np.append(grad, 1.0))
+            res.append(pseudoranges[prn] - pred)
+            wts.append(1.0 / sigma**2)
+            paths[prn] = path
+            used.append(prn)
+        if len(used) < 4:
+            raise NavError(f"epoch {epoch.gps_ns}: {len(used)} satellites above the mask, SPP needs 4")
+        h = np.array(rows)
+        w = np.array(wts)
+        resid = np.array(res)
+        normal = h.T @ (h * w[:, None])
+        try:
+            dx = np.linalg.solve(normal, h.T @ (w * resid))
+        except np.linalg.LinAlgError as err:
+            raise NavError(f"epoch {epoch.gps_ns}: singular SPP geometry with {used}") from err
+        x += dx
+        if float(np.linalg.norm(dx[:3])) < config.convergence_m and not near_centre:
+            break
+    else:
+        raise NavError(f"epoch {epoch.gps_ns}: SPP did not converge in {config.max_iterations} iterations")
+    # residuals at the final estimate (one more linearisation is below convergence_m)
+    resid = resid - h @ dx
+    cov = _inv(h.T @ (h * w[:, None]))
+    q = _inv(h.T @ h)
+    return SppSolution(epoch.gps_ns, x[:3].copy(), float(x[3]), cov, tuple(used),
+                       dict(zip(used, resid.tolist(), strict=True)), float(resid @ (w * resid)),
+                       len(used) - 4, _dops_from_cofactor(q, x[:3]), iteration,
+                       {p: paths[p] for p in used})
+
+
+def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config: SolverConfig,
+                          iono: KlobucharCoefficients | None = None,
+                          initial_pos_e: FloatArray | None = None,
+                          with_velocity: bool = True) -> SppSolution:
+    """SPP of one epoch (GPS, ``config.signal``), with FDE, and the Doppler velocity.
+
+    Raises NavError when fewer than 4 usable satellites remain or the geometry is singular.
+    """
+    iono = iono or config.klobuchar_default
+    initial = np.zeros(3) if initial_pos_e is None else np.asarray(initial_pos_e, float)
+    skipped: Counter[str] = Counter()
+    base_paths: dict[int, SignalPath] = {}
+    pseudoranges: dict[int, float] = {}
+    for prn, obs in epoch.signals(GnssSystem.GPS, config.signal).items():
+        if not math.isfinite(obs.pseudorange_m):
+            skipped["no pseudorange"] += 1
+            continue
+        eph = store.select(prn, epoch.gps_ns)
+        if eph is None:
+            skipped["no valid ephemeris"] += 1
+            continue
+        try:
+            base_paths[prn] = path_from_pseudorange(eph, epoch.gps_ns, obs.pseudorange_m, initial)
+        except NavError as err:
+            skipped["bad pseudorange"] += 1
+            log.debug("epoch %d: %s", epoch.gps_ns, err)
+            continue
+        pseudoranges[prn] = obs.pseudorange_m
+    if len(base_paths) < 4:
+        raise NavError(f"epoch {epoch.gps_ns}: {len(base_paths)} GPS satellites with ephemeris and "
+                       f"pseudorange ({dict(skipped)}), SPP needs 4")
+
+    def solve(excluded: frozenset[int]) -> tuple[SppSolution, float, int]:
+        sol = _spp_once(epoch, base_paths, pseudoranges, excluded, config, iono, initial)
+        return sol, sol.test_statistic, sol.dof
+
+    sol, report = _with_fde(solve, sorted(base_paths), config.false_alarm_probability,
+                            config.max_exclusions)
+    sol.fde = report
+    sol.skipped = skipped
+    if with_velocity:
+        try:
+            doppler_velocity(sol, epoch, config)
+        except NavError as err:
+            log.debug("epoch %d: no Doppler velocity: %s", epoch.gps_ns, err)
+    return sol
+
+
+def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverConfig) -> None:
+    """Velocity and clock drift from the Doppler at the SPP position (eqs. 4.4, 4.5), in place."""
+    obs = epoch.signals(GnssSystem.GPS, config.signal)
+    rates: dict[int, float] = {}
+    for prn in sol.prns:
+        o = obs[prn]
+        if math.isfinite(o.doppler_hz):
+            freq = o.frequency_hz if math.isfinite(o.frequency_hz) and o.frequency_hz > 0 else GPS_L1_HZ
+            rates[prn] = observables.doppler_to_range_rate_mps(o.doppler_hz, freq)
+    if len(rates) < 4:
+        raise NavError(f"epoch {epoch.gps_ns}: {len(rates)} Dopplers, velocity needs 4")
+
+    def solve(excluded: frozenset[int]) -> tuple[_VelSolution, float, int]:
+        used = [p for p in rates if p not in excluded]
+        if len(used) < 4:
+            raise NavError("fewer than 4 Dopplers")
+        rows, res, wts = [], [], []
+        for prn in used:
+            path = sol.paths[prn]
+            pred, _, d_vel = observables.predicted_range_rate_mps(path, sol.pos_e, np.zeros(3), 0.0)
+            rows.append(np.append(d_vel, 1.0))
+            res.append(rates[prn] - pred)
+            sigma = elevation_sigma(path.elevation_rad, config.range_rate_sigma_floor_mps,
+                                    config.range_rate_sigma_elevation_mps)
+            wts.append(1.0 / sigma**2)
+        h, y, w = np.array(rows), np.array(res), np.array(wts)
+        cov = _inv(h.T @ (h * w[:, None]))
+        x = cov @ (h.T @ (w * y))      # the model is linear in (v_r, c dT_r')
+        r = y - h @ x
+        vs = _VelSolution(x, cov, dict(zip(used, r.tolist(), strict=True)), float(r @ (w * r)))
+        return vs, vs.test_statistic, len(used) - 4
+
+    vsol, report = _with_fde(solve, sorted(rates), config.false_alarm_probability, config.max_exclusions)
+    sol.vel_e = vsol.x[:3].copy()
+    sol.clock_drift_mps = float(vsol.x[3])
+    sol.vel_cov_e = vsol.cov
+    sol.range_rate_residuals_mps = vsol.residuals
+    sol.velocity_fde = report
+
+
+@dataclass
+class _VelSolution:
+    x: FloatArray
+    cov: FloatArray
+    residuals: dict[int, float]
+    test_statistic: float
+
+
+# --- DGPS and DD-Doppler velocity --------------------------------------------------------------
+
+@dataclass
+class DgpsSolution:
+    gps_ns: int
+    pos_e: FloatArray
+    cov_e: FloatArray                     # 3x3 m^2
+    ref_prn: int
+    prns: tuple[int, ...]                 # non-reference satellites used
+    residuals_m: dict[int, float]         # DD residuals by non-reference PRN
+    test_statistic: float
+    dof: int
+    dops: Dops
+    iterations: int
+    dd: DoubleDifferenceEpoch
+    fde: FdeReport = field(default_factory=FdeReport)
+
+
+def _dgps_once(dd: DoubleDifferenceEpoch, initial_e: FloatArray, config: SolverConfig) -> DgpsSolution:
+    pos = np.array(initial_e, float)
+    pr = dd.pseudorange
+    if len(pr) < 3:
+        raise NavError(f"epoch {dd.gps_ns}: {len(pr)} DD pseudoranges, DGPS needs 3")
+    cov_inv = _inv(pr.cov)
+    h = np.zeros((len(pr), 3))
+    resid = np.zeros(len(pr))
+    for iteration in range(1, config.max_iterations + 1):  # noqa: B007 -- reported below
+        pred, h = dd.predict_pseudorange(pos)
+        resid = pr.values - pred
+        normal = h.T @ cov_inv @ h
+        try:
+            dx = np.linalg.solve(normal, h.T @ cov_inv @ resid)
+        except np.linalg.LinAlgError as err:
+            raise NavError(f"epoch {dd.gps_ns}: singular DGPS geometry") from err
+        pos += dx
+        if float(np.linalg.norm(dx)) < config.convergence_m:
+            break
+    else:
+        raise NavError(f"epoch {dd.gps_ns}: DGPS did not converge in {config.max_iterations} iterations")
+    resid = resid - h @ dx
+    cov = _inv(h.T @ cov_inv @ h)
+    # unit-weight cofactor of the single differences -> DD cofactor for the DOPs
+    q_sd = np.array([pr.sd_variances[p] for p in (pr.ref_prn, *pr.prns)])
+    q_sd = q_sd / q_sd.mean()
+    d = np.hstack([-np.ones((len(pr), 1)), np.eye(len(pr))])
+    q_dd = (d * q_sd) @ d.T
+    q = _inv(h.T @ _inv(q_dd) @ h)
+    return DgpsSolution(dd.gps_ns, pos, cov, pr.ref_prn, pr.prns,
+                        dict(zip(pr.prns, resid.tolist(), strict=True)),
+                        float(resid @ cov_inv @ resid), len(pr) - 3, _dops_from_cofactor(q, pos),
+                        iteration, dd)
+
+
+def dgps_position(dd: DoubleDifferenceEpoch, initial_pos_e: FloatArray, config: SolverConfig,
+                  preferred_ref: int | None = None) -> DgpsSolution:
+    """Remote position from the DD pseudoranges by GLS with FDE (eqs. 4.6, 4.9, 5.18)."""
+    sats = (dd.pseudorange.ref_prn, *dd.pseudorange.prns)
+
+    def solve(excluded: frozenset[int]) -> tuple[DgpsSolution, float, int]:
+        sub = dd
+        for prn in sorted(excluded):
+            sub = sub.without(prn, "FDE", preferred_ref)
+        sol = _dgps_once(sub, initial_pos_e, config)
+        return sol, sol.test_statistic, sol.dof
+
+    sol, report = _with_fde(solve, sorted(sats), config.false_alarm_probability, config.max_exclusions)
+    sol.fde = report
+    return sol
+
+
+@dataclass
+class DdVelocitySolution:
+    gps_ns: int
+    vel_e: FloatArray
+    cov_e: FloatArray
+    ref_prn: int
+    prns: tuple[int, ...]
+    residuals_mps: dict[int, float]
+    test_statistic: float
+    dof: int
+    fde: FdeReport = field(default_factory=FdeReport)
+
+
+def _ddvel_once(dd: DoubleDifferenceEpoch, pos_e: FloatArray) -> DdVelocitySolution:
+    rr = dd.range_rate
+    if rr is None or len(rr) < 3:
+        raise NavError(f"epoch {dd.gps_ns}: {0 if rr is None else len(rr)} DD Dopplers, velocity needs 3")
+    pred0, _, h = dd.predict_range_rate(pos_e, np.zeros(3))
+    cov_inv = _inv(rr.cov)
+    cov = _inv(h.T @ cov_inv @ h)
+    y = rr.values - pred0
+    vel = cov @ (h.T @ cov_inv @ y)         # linear in v_r: one step is the solution
+    resid = y - h @ vel
+    return DdVelocitySolution(dd.gps_ns, vel, cov, rr.ref_prn, rr.prns,
+                              dict(zip(rr.prns, resid.tolist(), strict=True)),
+                              float(resid @ cov_inv @ resid), len(rr) - 3)
+
+
+def dd_doppler_velocity(dd: DoubleDifferenceEpoch, pos_e: FloatArray, config: SolverConfig,
+                        preferred_ref: int | None = None) -> DdVelocitySolution:
+    """Remote velocity from the DD range rates at ``pos_e`` by GLS with FDE (eqs. 4.8, 4.10, 5.19)."""
+    if dd.range_rate is None:
+        raise NavError(f"epoch {dd.gps_ns}: no DD Doppler")
+    sats = (dd.range_rate.ref_prn, *dd.range_rate.prns)
+
+    def solve(excluded: frozenset[int]) -> tuple[DdVelocitySolution, float, int]:
+        sub = dd
+        for prn in sorted(excluded):
+            sub = sub.without(prn, "FDE", preferred_ref)
+        sol = _ddvel_once(sub, pos_e)
+        return sol, sol.test_statistic, sol.dof
+
+    sol, report = _with_fde(solve, sorted(sats), config.false_alarm_probability, config.max_exclusions)
+    sol.fde = report
+    return sol
