@@ -33,7 +33,7 @@ _log = logging.getLogger(__name__)
 
 END_OF_HEADER = "END OF HEADER"
 VERSION_LABEL = "RINEX VERSION / TYPE"
-# RINEX 2.11 systems that a mixed file may hold.
+# RINEX 2.11/2.12 systems that a file may hold.
 _RINEX2_SYSTEMS = "GREJSC"
 _GLONASS_SLOT = re.compile(r"R\s?(\d{1,2})\s+([+-]?\s*\d+)")
 
@@ -92,6 +92,14 @@ def _float(text: str) -> float:
     return float(text.strip().replace("D", "E").replace("d", "e"))
 
 
+def _triplet(body: str) -> tuple[float, float, float]:
+    """Three numbers of a 3F14.4 record; tolerates writers that shift the columns."""
+    tokens = body[:60].split()
+    if len(tokens) == 3:
+        return _float(tokens[0]), _float(tokens[1]), _float(tokens[2])
+    return _float(body[0:14]), _float(body[14:28]), _float(body[28:42])
+
+
 class HeaderParser:
     """Applies header records, one line at a time, to a :class:`RinexHeader`.
 
@@ -99,8 +107,9 @@ class HeaderParser:
     observation data (they change the header from that epoch on).
     """
 
-    def __init__(self, header: RinexHeader) -> None:
+    def __init__(self, header: RinexHeader, log: bool = True) -> None:
         self.header = header
+        self._log = log
         self._open_types: tuple[str, int, int] | None = None   # (system, declared count, line)
         self._open_scale: tuple[str, float, int] | None = None  # (system, factor, count left)
         self._wavelength_sats_left = 0
@@ -112,7 +121,8 @@ class HeaderParser:
     def _warn(self, line_no: int, label: str, text: str, err: Exception | str) -> None:
         message = (f"{self.header.path}:{line_no}: header record {label!r} unreadable "
                    f"({text.strip()!r}): {err}")
-        _log.warning(message)
+        if self._log:
+            _log.warning(message)
         self.header.warnings.append(message)
 
     def apply(self, line: str, line_no: int) -> None:
@@ -140,7 +150,7 @@ class HeaderParser:
             h.comments.append(body.rstrip())
         elif label == "APPROX POSITION XYZ":
             try:
-                pos = np.array([_float(body[0:14]), _float(body[14:28]), _float(body[28:42])])
+                pos = np.array(_triplet(body))
             except ValueError as err:
                 self._warn(line_no, label, body, err)
             else:
@@ -148,7 +158,7 @@ class HeaderParser:
                 h.approx_position_e_m = pos if np.any(pos != 0.0) else None
         elif label == "ANTENNA: DELTA H/E/N":
             try:
-                h.antenna_delta_hen_m = (_float(body[0:14]), _float(body[14:28]), _float(body[28:42]))
+                h.antenna_delta_hen_m = _triplet(body)
             except ValueError as err:
                 self._warn(line_no, label, body, err)
         elif label == "INTERVAL":
@@ -244,13 +254,14 @@ class HeaderParser:
         if len(listed) > count:
             message = (f"{h.path}:{start}: {label}: declares {count} types but lists {len(listed)}; "
                        "using the listed types")
-            _log.warning(message)
+            if self._log:
+                _log.warning(message)
             h.warnings.append(message)
         if system == "*":
-            systems = _RINEX2_SYSTEMS if h.system in ("M", " ") else h.system
-            h.obs_types = {s: [rinex2_to_rinex3(t, s) for t in h.obs_types_rinex2] for s in systems}
-            if h.system == " ":
-                h.obs_types["G"] = [rinex2_to_rinex3(t, "G") for t in h.obs_types_rinex2]
+            # RINEX 2 types apply to every system: satellites of a system other than the file's
+            # declared one are read too (some single-system files hold them).
+            h.obs_types = {s: [rinex2_to_rinex3(t, s) for t in h.obs_types_rinex2]
+                           for s in _RINEX2_SYSTEMS}
 
     def _scale_factor(self, body: str, line_no: int) -> None:
         system = body[0]
@@ -295,7 +306,9 @@ class HeaderParser:
 
     def _obs_time(self, label: str, body: str, line_no: int) -> None:
         h = self.header
-        system = body[48:51].strip()
+        # 5I6,F13.7,5X,A3 -- but writers shift the columns, so read by tokens.
+        tokens = body[:60].split()
+        system = tokens.pop() if tokens and tokens[-1].isalpha() else ""
         if label == "TIME OF FIRST OBS":
             if system:
                 h.time_system = system
@@ -304,8 +317,10 @@ class HeaderParser:
             if h.time_system not in timesys.KNOWN_TIME_SYSTEMS:
                 raise self._error(line_no, f"TIME OF FIRST OBS: unknown time system {system!r}")
         try:
-            y, mo, d, hh, mm = (int(body[i:i + 6]) for i in range(0, 30, 6))
-            ns = timesys.to_gps_ns(y, mo, d, hh, mm, timesys.seconds_text_to_ns(body[30:43]),
+            if len(tokens) != 6:
+                raise ValueError(f"expected 6 time fields, found {len(tokens)}")
+            y, mo, d, hh, mm = (int(t) for t in tokens[:5])
+            ns = timesys.to_gps_ns(y, mo, d, hh, mm, timesys.seconds_text_to_ns(tokens[5]),
                                    h.time_system)
         except ValueError as err:
             self._warn(line_no, label, body, err)
@@ -335,8 +350,9 @@ def _version_record(line: str, path: str, line_no: int) -> RinexHeader:
     return RinexHeader(path=path, version=version, file_type=file_type, system=system)
 
 
-def parse_header(lines: Iterable[str], path: str | Path) -> tuple[RinexHeader, Iterator[str], int]:
-    """Read the header from a line stream.
+def parse_header(lines: Iterable[str], path: str | Path,
+                 log: bool = True) -> tuple[RinexHeader, Iterator[str], int]:
+    """Read the header from a line stream (``log=False``: keep warnings in the header only).
 
     Returns the header, the same stream positioned after END OF HEADER, and the number of lines
     consumed. Raises DataError (file and line) for a missing/bad version record, a bad essential
@@ -353,7 +369,7 @@ def parse_header(lines: Iterable[str], path: str | Path) -> tuple[RinexHeader, I
             if not line.strip():
                 continue   # blank line(s) before the version record
             header = _version_record(line, path, line_no)
-            parser = HeaderParser(header)
+            parser = HeaderParser(header, log)
             continue
         assert parser is not None
         if line[60:80].strip() == END_OF_HEADER:

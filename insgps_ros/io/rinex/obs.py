@@ -76,7 +76,8 @@ class ObsReader(Iterator[ObservationEpoch]):
 
     def _read(self) -> Generator[ObservationEpoch, None, None]:
         with open_rinex_text(self.path) as lines:
-            header, body, n_lines = parse_header(lines, self.path)
+            # Second reading of the header (the first was in __init__): don't log its warnings again.
+            header, body, n_lines = parse_header(lines, self.path, log=False)
             _check_obs_header(header)
             self.header = header          # the live header: event records update it
             ctx = ObsContext(header, HeaderParser(header), self.stats, self._role,
