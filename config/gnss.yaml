@@ -1,0 +1,84 @@
+# GPS core: stand-alone solutions (SPP, DGPS, DD-Doppler velocity), double differences,
+# ephemeris selection (node "gnss") and the observable simulator (node "gnss_simulation").
+# ROS 2 params-file format; units in the key names. Read by insgps_ros/io/gnss_config.py, which
+# refuses a missing or out-of-range key naming this file, the key and the value.
+#
+# Thesis Table 4.1 (Schwarz et al. 1994a) gives the 1995 accuracy: point positioning 100 m
+# horizontal / 150 m vertical (Selective Availability on), smoothed-pseudorange DGPS 1-3 m
+# horizontal / 1-4 m vertical at 10 km. Today's receivers are far better; the sigmas below were
+# set from the residuals of the real static pair (../shared/data/static_pair, benchmark
+# static_pair: the a-posteriori variance factors are printed there).
+gnss:
+  ros__parameters:
+    signal: "1C"                          # RINEX 3 code without type letter: GPS L1 C/A
+    elevation_mask_deg: 10.0
+    # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver
+    pseudorange_sigma_floor_m: 0.15
+    pseudorange_sigma_elevation_m: 0.15
+    range_rate_sigma_floor_mps: 0.005
+    range_rate_sigma_elevation_mps: 0.005
+    max_iterations: 10
+    convergence_m: 1.0e-4
+    # chi-square global test of the weighted residuals (RAIM); probability of a false alarm
+    false_alarm_probability: 1.0e-3
+    max_exclusions: 2
+    apply_ionosphere: true                # Klobuchar for SPP (DGPS differences it away)
+    apply_troposphere: true               # Saastamoinen + mapping for SPP
+    troposphere_mapping: "niell"          # niell | cosecant
+    dd_apply_troposphere: true            # model the tropospheric difference master/remote (heights differ)
+    # standard atmosphere of the tropospheric model
+    pressure_sea_level_hpa: 1013.25
+    temperature_sea_level_degc: 15.0
+    relative_humidity: 0.5
+    lapse_rate_k_per_m: 0.0065
+    # Klobuchar coefficients when the navigation file has none (IS-GPS-200 units:
+    # s, s/sc, s/sc^2, s/sc^3; RTKLIB's default set of 2004-01-01)
+    klobuchar_default_alpha: [1.118e-08, -7.451e-09, -5.961e-08, 1.192e-07]
+    klobuchar_default_beta: [1.167e+05, -2.294e+05, -1.311e+05, 1.049e+06]
+    # ephemeris selection
+    use_unhealthy: false
+    fit_margin_s: 0.0                     # accepted beyond half the fit interval
+    realtime_ephemeris: false             # true: only data sets already broadcast at the epoch
+    # double differences
+    reference_min_elevation_deg: 15.0     # keep the reference satellite while above this
+    reference_switch_margin_deg: 30.0     # ... unless another is higher by more than this
+    max_pair_dt_s: 0.1                    # largest master/remote time-tag difference paired
+
+gnss_simulation:
+  ros__parameters:
+    seed: 4
+    interval_s: 1.0
+    elevation_mask_deg: 5.0
+    remote_clock_initial_bias_s: 2.0e-4
+    remote_clock_initial_drift_sps: 1.0e-7
+    remote_clock_bias_psd_s2ps: 1.0e-19        # TCXO, h0 = 2e-19
+    remote_clock_drift_psd_s2ps3: 4.0e-19      # TCXO, 2 pi^2 h-2 with h-2 = 2e-20
+    remote_clock_ms_steering: true
+    master_clock_initial_bias_s: -3.0e-4
+    master_clock_initial_drift_sps: -5.0e-8
+    master_clock_bias_psd_s2ps: 1.0e-19
+    master_clock_drift_psd_s2ps3: 4.0e-19
+    master_clock_ms_steering: false
+    master_tag_offset_s: 0.002                 # master time tags 2 ms after the remote's
+    iono_scale: 1.2                            # truth = 1.2 x broadcast Klobuchar
+    # the true atmosphere (the solvers assume the gnss node's)
+    true_pressure_sea_level_hpa: 1008.0
+    true_temperature_sea_level_degc: 25.0
+    true_relative_humidity: 0.8
+    true_lapse_rate_k_per_m: 0.0065
+    code_sigma_floor_m: 0.15
+    code_sigma_elevation_m: 0.15
+    phase_sigma_floor_m: 0.002
+    phase_sigma_elevation_m: 0.002
+    doppler_sigma_floor_mps: 0.005
+    doppler_sigma_elevation_mps: 0.005
+    code_multipath_sigma_m: 0.2                # at the zenith, scaled by 1 / sin el
+    phase_multipath_sigma_m: 0.003
+    multipath_correlation_s: 30.0
+    cn0_zenith_dbhz: 48.0
+    cn0_horizon_dbhz: 35.0
+    # urban runs (remote only): building mask as triples (azimuth from, azimuth to, minimum
+    # elevation), degrees, azimuth clockwise from North, sector may wrap through North;
+    # outages as pairs (start, end) in seconds from the first epoch. Empty lists: open sky.
+    building_mask_deg: []
+    remote_outages_s: []
