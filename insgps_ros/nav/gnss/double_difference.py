@@ -97,45 +97,55 @@ class PairingStats:
     master_unused: int = 0
 
 
-def pair_epochs(remote: Iterable[ObservationEpoch], master: Iterable[ObservationEpoch],
-                max_dt_s: float, stats: PairingStats | None = None) -> Iterator[EpochPair]:
-    """Pair each remote epoch with the nearest master epoch within ``max_dt_s`` (both streams in
-    time order). Streams lazily; unpaired epochs are counted in ``stats``."""
+def match_epochs(remote: Iterable[ObservationEpoch], master: Iterable[ObservationEpoch],
+                 max_dt_s: float, stats: PairingStats | None = None
+                 ) -> Iterator[tuple[ObservationEpoch, ObservationEpoch | None]]:
+    """Each remote epoch with the nearest master epoch within ``max_dt_s``, or None.
+
+    Both streams in time order; read lazily (a short window of master epochs is held).
+    """
     stats = stats if stats is not None else PairingStats()
     max_dt_ns = round(max_dt_s * 1e9)
     master_it = iter(master)
     window: list[ObservationEpoch] = []
-    master_done = False
     used: set[int] = set()
+    master_done = False
 
-    def fill_until(t_ns: int) -> None:
-        nonlocal master_done
-        while not master_done and (not window or window[-1].gps_ns <= t_ns + max_dt_ns):
+    def drop_first() -> None:
+        old = window.pop(0)
+        if id(old) not in used:
+            stats.master_unused += 1
+        used.discard(id(old))
+
+    for rem in remote:
+        while not master_done and (not window or window[-1].gps_ns <= rem.gps_ns + max_dt_ns):
             nxt = next(master_it, None)
             if nxt is None:
                 master_done = True
             else:
                 window.append(nxt)
-
-    for rem in remote:
-        fill_until(rem.gps_ns)
         while window and window[0].gps_ns < rem.gps_ns - max_dt_ns:
-            old = window.pop(0)
-            if id(old) not in used:
-                stats.master_unused += 1
-            used.discard(id(old))
+            drop_first()
         best = min(window, key=lambda m: abs(m.gps_ns - rem.gps_ns), default=None)
         if best is None or abs(best.gps_ns - rem.gps_ns) > max_dt_ns:
             stats.remote_unpaired += 1
+            yield rem, None
             continue
         used.add(id(best))
         stats.paired += 1
-        yield EpochPair(rem, best)
-    for old in window:
-        if id(old) not in used:
-            stats.master_unused += 1
+        yield rem, best
+    while window:
+        drop_first()
     for _ in master_it:
         stats.master_unused += 1
+
+
+def pair_epochs(remote: Iterable[ObservationEpoch], master: Iterable[ObservationEpoch],
+                max_dt_s: float, stats: PairingStats | None = None) -> Iterator[EpochPair]:
+    """The paired epochs of :func:`match_epochs` (unpaired remote epochs counted, not yielded)."""
+    for rem, mas in match_epochs(remote, master, max_dt_s, stats):
+        if mas is not None:
+            yield EpochPair(rem, mas)
 
 
 @dataclass(frozen=True, slots=True)

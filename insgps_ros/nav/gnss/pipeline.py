@@ -1,0 +1,163 @@
+"""Epoch-wise GNSS-only solutions over observation streams (what ``insgps gnss`` and the benchmark run).
+
+For every remote epoch: SPP (position, clock, Doppler velocity) and, with a master, DGPS by DD
+pseudorange and the DD-Doppler velocity at the DGPS position. Frames: ECEF metres, m/s.
+
+Decisions (a user of a navigation system expects an answer at every epoch it can give one):
+- DGPS mode: an epoch without a master epoch within ``max_pair_dt_s``, or whose double
+  differences fail (fewer than 3 DDs, FDE could not restore consistency), falls back to SPP and
+  is counted in ``PipelineStats.fallback_spp``; the covariance says how good each row is.
+- The approximate remote position for forming the DDs is the epoch's SPP, else the previous
+  solution, else the master position (the DD model converges from it for any baseline the
+  double differences are meant for).
+- Epochs with no solution at all (fewer than 4 satellites, no ephemeris) are skipped and counted
+  by reason; the stream goes on.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from insgps_ros.nav.errors import NavError
+from insgps_ros.nav.gnss.double_difference import (
+    DdConfig,
+    EpochPair,
+    PairingStats,
+    ReferenceSelector,
+    form_double_differences,
+    match_epochs,
+)
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
+from insgps_ros.nav.gnss.solutions import (
+    DdVelocitySolution,
+    DgpsSolution,
+    SolverConfig,
+    SppSolution,
+    dd_doppler_velocity,
+    dgps_position,
+    single_point_position,
+)
+from insgps_ros.nav.gnss.types import FloatArray, ObservationEpoch
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EpochSolution:
+    gps_ns: int
+    mode: str                              # "dgps" or "spp"
+    pos_e: FloatArray
+    pos_cov_e: FloatArray                  # 3x3 m^2
+    vel_e: FloatArray | None
+    vel_cov_e: FloatArray | None
+    n_satellites: int
+    spp: SppSolution | None = None
+    dgps: DgpsSolution | None = None
+    dd_velocity: DdVelocitySolution | None = None
+
+
+@dataclass
+class PipelineStats:
+    epochs: int = 0
+    solved: Counter[str] = field(default_factory=Counter)
+    fallback_spp: int = 0
+    skipped: Counter[str] = field(default_factory=Counter)
+    pairing: PairingStats = field(default_factory=PairingStats)
+    reference_switches: int = 0
+
+
+def _spp(epoch: ObservationEpoch, store: EphemerisStore, solver: SolverConfig,
+         iono: KlobucharCoefficients, initial: FloatArray | None,
+         stats: PipelineStats) -> SppSolution | None:
+    try:
+        return single_point_position(epoch, store, solver, iono, initial)
+    except NavError as err:
+        stats.skipped["SPP: " + _reason(err)] += 1
+        log.debug("epoch %d: SPP failed: %s", epoch.gps_ns, err)
+        return None
+
+
+def _reason(err: NavError) -> str:
+    text = str(err)
+    return text.split(": ", 1)[1] if ": " in text else text
+
+
+def _from_spp(sol: SppSolution) -> EpochSolution:
+    vel_cov = None if sol.vel_cov_e is None else sol.vel_cov_e[:3, :3]
+    return EpochSolution(sol.gps_ns, "spp", sol.pos_e, sol.cov_e[:3, :3], sol.vel_e, vel_cov,
+                         len(sol.prns), spp=sol)
+
+
+def spp_solutions(epochs: Iterable[ObservationEpoch], store: EphemerisStore, solver: SolverConfig,
+                  iono: KlobucharCoefficients, stats: PipelineStats | None = None) -> Iterator[EpochSolution]:
+    stats = stats if stats is not None else PipelineStats()
+    last: FloatArray | None = None
+    for epoch in epochs:
+        stats.epochs += 1
+        sol = _spp(epoch, store, solver, iono, last, stats)
+        if sol is None:
+            continue
+        last = sol.pos_e
+        stats.solved["spp"] += 1
+        yield _from_spp(sol)
+
+
+def dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[ObservationEpoch],
+                   master_pos_e: FloatArray, store: EphemerisStore, solver: SolverConfig, dd: DdConfig,
+                   iono: KlobucharCoefficients, stats: PipelineStats | None = None
+                   ) -> Iterator[EpochSolution]:
+    stats = stats if stats is not None else PipelineStats()
+    selector = ReferenceSelector(dd.reference_min_elevation_rad, dd.reference_switch_margin_rad)
+    last: FloatArray | None = None
+    master_pos = np.asarray(master_pos_e, dtype=np.float64)
+    dd_counts: Counter[str] = Counter()
+    for rem, mas in match_epochs(remote, master, dd.max_pair_dt_s, stats.pairing):
+        stats.epochs += 1
+        spp = _spp(rem, store, solver, iono, last, stats)
+        solution: EpochSolution | None = None
+        if mas is not None:
+            approx = spp.pos_e if spp is not None else (last if last is not None else master_pos)
+            try:
+                dde = form_double_differences(EpochPair(rem, mas), store, master_pos, approx, dd,
+                                              selector, counts=dd_counts)
+                pos = dgps_position(dde, approx, solver, selector.current)
+                vel: DdVelocitySolution | None = None
+                try:
+                    vel = dd_doppler_velocity(pos.dd, pos.pos_e, solver, selector.current)
+                except NavError as err:
+                    stats.skipped["DD velocity: " + _reason(err)] += 1
+                solution = EpochSolution(rem.gps_ns, "dgps", pos.pos_e, pos.cov_e,
+                                         None if vel is None else vel.vel_e,
+                                         None if vel is None else vel.cov_e,
+                                         len(pos.prns) + 1, spp=spp, dgps=pos, dd_velocity=vel)
+            except NavError as err:
+                stats.skipped["DGPS: " + _reason(err)] += 1
+                log.debug("epoch %d: DGPS failed: %s", rem.gps_ns, err)
+        if solution is None and spp is not None:
+            solution = _from_spp(spp)
+            stats.fallback_spp += 1
+        if solution is None:
+            continue
+        last = solution.pos_e
+        stats.solved[solution.mode] += 1
+        stats.reference_switches = selector.switches
+        yield solution
+    for reason, n in dd_counts.items():
+        stats.skipped["DD satellite: " + reason] += n
+
+
+def enu_sigmas(cov_e: FloatArray | None, pos_e: FloatArray) -> tuple[float, float, float]:
+    """Standard deviations east, north, up of a 3x3 ECEF covariance (nan when absent)."""
+    from insgps_ros.nav.gnss.solutions import cov_enu
+
+    if cov_e is None:
+        return math.nan, math.nan, math.nan
+    c = cov_enu(cov_e, pos_e)
+    return math.sqrt(c[0, 0]), math.sqrt(c[1, 1]), math.sqrt(c[2, 2])
