@@ -74,7 +74,7 @@ def test_time_systems() -> None:
 
 
 def test_epoch_time_tag_exact_to_100_ns(tmp_path: Path) -> None:
-    lines = obs3_header(GPS4) + [epoch3(59.9999999, 1, minute=20), sat3(5, 2.1e7)]
+    lines = [*obs3_header(GPS4), epoch3(59.9999999, 1, minute=20), sat3(5, 2.1e7)]
     (ep,) = read_obs(write(tmp_path, lines))
     assert ep.gps_ns == T0 + 59 * NS_PER_S + 999_999_900
 
@@ -83,9 +83,9 @@ def test_epoch_time_tag_exact_to_100_ns(tmp_path: Path) -> None:
 def test_rinex3_values_lli_clock_and_frequency(tmp_path: Path) -> None:
     types = {"G": ["C1C", "L1C", "D1C", "S1C"], "R": ["C1C", "L1C", "D1C", "S1C"]}
     extra = [hdr("     1", "RCV CLOCK OFFS APPL"), hdr("  2 R01  1 R02 -4", "GLONASS SLOT / FRQ #")]
-    lines = obs3_header(types, extra) + [
-        epoch3(0, 3, clock=" 0.000123456789"),
-        sat3(5, 2.1e7, lli=1), sat3(7, 2.2e7, lli=2), sat3(2, 2.3e7, lli=0, system="R")]
+    lines = [*obs3_header(types, extra),
+             epoch3(0, 3, clock=" 0.000123456789"),
+             sat3(5, 2.1e7, lli=1), sat3(7, 2.2e7, lli=2), sat3(2, 2.3e7, lli=0, system="R")]
     reader = read_obs(write(tmp_path, lines))
     (ep,) = reader
     assert ep.receiver_clock_bias_s == 0.000123456789 and ep.clock_bias_applied
@@ -102,7 +102,7 @@ def test_rinex3_values_lli_clock_and_frequency(tmp_path: Path) -> None:
 
 def test_scale_factor_divides_values(tmp_path: Path) -> None:
     extra = [hdr("G   10  2 C1C D1C", "SYS / SCALE FACTOR")]
-    lines = obs3_header(GPS4, extra) + [epoch3(0, 1), sat3(5, 2.1e8)]
+    lines = [*obs3_header(GPS4, extra), epoch3(0, 1), sat3(5, 2.1e8)]
     (ep,) = read_obs(write(tmp_path, lines))
     g5 = ep.signals()[5]
     assert g5.pseudorange_m == pytest.approx(2.1e7) and g5.doppler_hz == pytest.approx(-123.45)
@@ -111,7 +111,8 @@ def test_scale_factor_divides_values(tmp_path: Path) -> None:
 
 def test_epoch_flags_rinex3(tmp_path: Path) -> None:
     """1: yielded, carriers slipped; 4: new types from then on; 6: read past; 5: event kept."""
-    lines = obs3_header(GPS4) + [
+    lines = [
+        *obs3_header(GPS4),
         epoch3(0, 1), sat3(5, 2.1e7),
         epoch3(1, 1, flag=1), sat3(5, 2.1e7),
         epoch3(2, 2, flag=4),
@@ -138,7 +139,8 @@ def test_epoch_flags_rinex3(tmp_path: Path) -> None:
 def test_damaged_rinex3_records_are_counted_and_good_data_kept(tmp_path: Path) -> None:
     bad_value = sat3(9, 2.1e7)
     bad_value = bad_value[:3 + 16] + "  12x45.678   " + bad_value[3 + 30:]
-    lines = obs3_header(GPS4) + [
+    lines = [
+        *obs3_header(GPS4),
         epoch3(0, 3), sat3(5, 2.1e7), sat3(6, 2.2e7),       # announces 3, holds 2
         epoch3(1, 2), sat3(5, 2.1e7), bad_value,
         "garbage between epochs",
@@ -187,12 +189,14 @@ TYPES2 = ["C1", "P1", "L1", "D1", "S1", "P2", "L2", "S2"]   # 2 lines per satell
 
 def sat2(pr: float, lli: int = 0) -> list[str]:
     values = [pr, pr + 1.5, pr / 0.19, -321.25, 44.0, pr + 3.0, pr / 0.244, 30.0]
-    return sat_lines2([field(v, lli if t[0] == "L" else None, 8) for v, t in zip(values, TYPES2, strict=True)])
+    return sat_lines2([field(v, lli if t[0] == "L" else None, 8)
+                       for v, t in zip(values, TYPES2, strict=True)])
 
 
 def test_rinex2_layout_mapping_and_continuation(tmp_path: Path) -> None:
     sats = [f"G{p:02d}" for p in range(1, 13)] + [" 13", "R 1"]
-    extra = [hdr("     1     1", "WAVELENGTH FACT L1/2"), hdr("     1     2     1   G03", "WAVELENGTH FACT L1/2")]
+    extra = [hdr("     1     1", "WAVELENGTH FACT L1/2"),
+             hdr("     1     2     1   G03", "WAVELENGTH FACT L1/2")]
     lines = obs2_header(TYPES2, "M", extra) + epoch2(0.0, sats, clock=-0.000012345)
     for i, _ in enumerate(sats):
         lines += sat2(2.0e7 + i, lli=1 if i == 1 else 0)
@@ -230,10 +234,10 @@ def test_rinex2_flags_types_change_and_resync(tmp_path: Path) -> None:
     lines += [" 10  3  5  0  1  0.0000000  3  2",
               hdr("     2    C1    S1", "# / TYPES OF OBSERV"),
               hdr("  4000000.0000  5000000.0000  6000000.0000", "APPROX POSITION XYZ")]
-    lines += epoch2(30.0, ["G05"], minute=1) + [field(2.1e7) + field(40.0)]
+    lines += [*epoch2(30.0, ["G05"], minute=1), field(2.1e7) + field(40.0)]
     lines += ["this is not an epoch line", "nor this one"]
-    lines += epoch2(0.0, ["G05"], minute=2, flag=6) + [field(2.1e7) + field(40.0)]
-    lines += epoch2(30.0, ["G05"], minute=2) + [field(2.2e7) + field(41.0)]
+    lines += [*epoch2(0.0, ["G05"], minute=2, flag=6), field(2.1e7) + field(40.0)]
+    lines += [*epoch2(30.0, ["G05"], minute=2), field(2.2e7) + field(41.0)]
     reader = read_obs(write(tmp_path, lines, "f.10o"))
     epochs = list(reader)
     t0 = to_gps_ns(2010, 3, 5, 0, 0, 0, "GPS")
