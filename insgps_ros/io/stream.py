@@ -391,6 +391,11 @@ def _parse_nmea(raw: bytes) -> Any:
 _PARSERS = {Protocol.UBX: _parse_ubx, Protocol.RTCM3: _parse_rtcm3, Protocol.NMEA: _parse_nmea}
 
 
+def parse_frame(frame: Frame) -> Any:
+    """The library's parse of a frame read with ``parse=False``; raises what the library raises."""
+    return _PARSERS[frame.protocol](frame.raw)
+
+
 def iter_frames(source: ByteSource, *, chunk_bytes: int = 4096, decoder: FrameDecoder | None = None,
                 **options: Any) -> Iterator[Frame]:
     """Intact frames of a byte source until ``read`` returns ``b""`` (end of file / closed socket).
