@@ -1,8 +1,9 @@
 """RINEX reading speed on the real static_pair files (../shared/data/static_pair).
 
-Figures: seconds to stream rover.obs (3.5 MB, 301 epochs, 5 systems) into ObservationEpoch objects,
-all systems and GPS only (best of 2 runs after a warm-up); base.nav; the Hatanaka .crx sample; and, for scale, georinex
-loading the same rover.obs into xarray (one run; it is the test oracle, not a dependency).
+Figures: seconds to stream rover.obs (3.5 MB, 301 epochs, 5 systems) into ObservationEpoch
+objects, all systems and GPS only (best of 2 runs after a warm-up); base.nav; the Hatanaka .crx
+sample; and, for scale, georinex loading the same rover.obs into xarray (one run; it is the test
+oracle, not a dependency). The machine is shared, so figures vary by tens of per cent.
 """
 
 from __future__ import annotations
