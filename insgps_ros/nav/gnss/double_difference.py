@@ -273,6 +273,7 @@ class DoubleDifferenceEpoch:
             value = rng - SPEED_OF_LIGHT_MPS * path.sat.clock_bias_s
             if self.config.apply_troposphere:
                 value += _tropo(path, pos_r_e, self.config, self.gps_ns)
+                grad = grad + _tropo_height_gradient(path, pos_r_e, self.config, self.gps_ns)
             return value - self._master_sd_range(prn), grad
 
         ref_v, ref_g = single(ref)
@@ -338,6 +339,17 @@ def _tropo(path: SignalPath, pos_e: FloatArray, config: DdConfig, gps_ns: int) -
     lat, _, h = earth.ecef_to_geodetic(pos_e)
     return tropo_delay_m(lat, h, path.elevation_rad, day_of_year(gps_ns, DEFAULT_LEAP_SECONDS),
                          config.atmosphere)
+
+
+def _tropo_height_gradient(path: SignalPath, pos_e: FloatArray, config: DdConfig, gps_ns: int) -> FloatArray:
+    """d(tropo)/d(pos_e): the delay falls with height (~3e-4 per metre at the zenith); its
+    dependence on the elevation angle (~1e-8 per metre) is left out."""
+    lat, lon, _ = earth.ecef_to_geodetic(pos_e)
+    up_e = earth.dcm_e_l(lat, lon)[:, 2]
+    step_m = 1.0
+    rate = (_tropo(path, pos_e + step_m * up_e, config, gps_ns)
+            - _tropo(path, pos_e - step_m * up_e, config, gps_ns)) / (2.0 * step_m)
+    return np.asarray(rate * up_e, dtype=np.float64)
 
 
 def _usable(obs: SignalObservation | None) -> bool:
