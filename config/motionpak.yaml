@@ -1,0 +1,55 @@
+# MotionPak inertial sensor assembly: channel calibration, DAQ, and the simulator's error model.
+# ROS 2 params-file format. Thesis = G. Zhang 1995; "assumed" = the thesis gives no number.
+# Body axes: thesis b frame (x right, y forward, z up). Channel order: gyro x y z, accel x y z, temp.
+
+imu_channels:
+  ros__parameters:
+    # volts -> units: units = (V - offset_V) / scale
+    gyro_scale_V_per_dps: [0.05, 0.05, 0.05]      # assumed: ±2.5 V over the ±50 deg/s range (Table 2.1)
+    gyro_offset_V: [0.0, 0.0, 0.0]                # nominal null (the bias is in the error model)
+    accel_scale_V_per_g: [1.25, 1.25, 1.25]       # assumed: ±2.5 V over the ±2 g range (Table 2.1)
+    accel_offset_V: [0.0, 0.0, 0.0]
+    g_mps2: 9.80665                               # the "g" of accel_scale_V_per_g (standard gravity)
+    temp_scale_V_per_C: 0.01                      # assumed: 1 uA/K sensor current into 10 kOhm (§2.2:
+                                                  # "the current output ... is converted into voltage")
+    temp_offset_V: 2.7315                         # volts at 0 °C for that sensor (273.15 K)
+    # AT-MIO-16X analogue input (Table 2.3): bipolar ±10 V, 16 bit, gains 1..100 per channel.
+    daq_range_V: 10.0
+    daq_bits: 16
+    daq_gains: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 1.0]  # assumed: largest gain keeping ±2.5 V unclipped (±5 V)
+
+motionpak_sim:
+  ros__parameters:
+    seed: 1995
+    sample_rate_hz: 640.0                          # §2.2
+    temp_ref_C: 25.0                               # reference of the polynomials below
+    # Gyro drift vs internal temperature T, coefficients of (T - temp_ref_C)^k, k = 0, 1, 2:
+    gyro_drift_poly_x_dps: [0.9, 0.012, -0.0002]   # bias < 1.8 deg/s (Table 2.2); slope/curvature assumed (fig. 2.7)
+    gyro_drift_poly_y_dps: [-0.6, -0.008, 0.00015]
+    gyro_drift_poly_z_dps: [1.2, 0.015, 0.0003]
+    accel_bias_poly_x_mg: [6.0, 0.08, 0.001]       # zero-g bias < 12.5 mg, T.C. < 0.1 mg/°C (Table 2.2); curvature assumed
+    accel_bias_poly_y_mg: [-4.0, -0.06, -0.0008]
+    accel_bias_poly_z_mg: [9.0, 0.09, 0.0012]
+    # Scale factor errors and misalignments, eqs. 3.4, 3.5; angles theta_xy, theta_xz, theta_yx, theta_yz, theta_zx, theta_zy
+    gyro_scale_error_percent: [0.5, -0.3, 0.4]     # < 1.0 % (Table 2.2), values assumed
+    gyro_misalignment_deg: [0.3, -0.2, 0.25, 0.15, -0.3, 0.2]   # < 1.0 deg (Table 2.2), values assumed
+    accel_scale_error_percent: [0.2, -0.15, 0.1]   # assumed (not in Table 2.2)
+    accel_misalignment_deg: [0.2, 0.1, -0.15, 0.25, 0.1, -0.2]  # < 1.0 deg (Table 2.2), values assumed
+    gyro_scale_tc_percent_per_C: [0.01, -0.01, 0.015]   # < 0.03 %/°C (Table 2.2), values assumed
+    accel_scale_tc_percent_per_C: [0.005, -0.004, 0.006] # < 0.01 %/°C (Table 2.2), values assumed
+    gyro_g_sensitivity_dps_per_g: [0.005, 0.005, 0.005]  # < 0.02 deg/s/g (Table 2.2), values assumed
+    # White noise: sigma per sample = density * sqrt(640 Hz).
+    gyro_noise_dps_per_rthz: [0.0075, 0.0075, 0.0075]  # from §2.3: static std 0.19-0.34 deg/s at 640 Hz incl. the fork
+                                                       # lines; below the Table 2.2 bound 0.03 deg/s/sqrt(Hz)
+    accel_noise_ug_per_rthz: [60.0, 60.0, 60.0]        # from §2.3: static std 1-2 mg at 640 Hz
+    gyro_bias_rw_dps_per_rts: [0.0005, 0.0005, 0.0005] # Table 2.2 bias short term < 0.005 deg/s over 100 s
+    accel_bias_rw_mg_per_rts: [0.01, 0.01, 0.01]       # assumed
+    gyro_turn_on_sigma_dph: [10.0, 10.0, 10.0]         # run-to-run residual: §3.2.3, 10 deg/h after compensation
+    accel_turn_on_sigma_mg: [1.0, 1.0, 1.0]            # run-to-run residual: §3.2.3, 1 mg after compensation
+    fork_amplitude_dps: [0.4, 0.2, 0.3]                # §2.3, peaks of figure 2.4
+    fork_frequency_hz: [259.0, 261.0, 262.5]           # "about 260 Hz" (§2.3); split per gyro assumed
+    # Internal temperature: T = ambient + rise (1 - exp(-t / time_constant)), t since power-on (fig. 2.6)
+    temp_ambient_C: 20.0                               # assumed
+    temp_rise_C: 15.0                                  # assumed (fig. 2.6 shows the rise in volts only)
+    temp_time_constant_s: 1800.0                       # assumed
+    temp_noise_C: 0.02                                 # assumed
