@@ -12,9 +12,14 @@ gnss:
   ros__parameters:
     signal: "1C"                          # RINEX 3 code without type letter: GPS L1 C/A
     elevation_mask_deg: 10.0
-    # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver
-    pseudorange_sigma_floor_m: 0.15
-    pseudorange_sigma_elevation_m: 0.15
+    # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver.
+    # Double differences: receiver noise and multipath (a-posteriori variance factor ~1 on the
+    # static pair). SPP: the same plus what the broadcast clock/orbit, Klobuchar and troposphere
+    # models leave (larger, or the chi-square test would exclude good satellites).
+    pseudorange_sigma_floor_m: 0.1
+    pseudorange_sigma_elevation_m: 0.1
+    spp_pseudorange_sigma_floor_m: 0.2
+    spp_pseudorange_sigma_elevation_m: 0.2
     range_rate_sigma_floor_mps: 0.005
     range_rate_sigma_elevation_mps: 0.005
     max_iterations: 10

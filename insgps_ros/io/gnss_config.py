@@ -31,8 +31,10 @@ def _f(name: str, description: str, minimum: float | None = None, maximum: float
 SOLVER_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("signal", str, None, "GPS signal code (RINEX 3 without type letter)", choices=("1C",)),
     _f("elevation_mask_deg", "elevation mask (deg)", 0.0, 60.0),
-    _f("pseudorange_sigma_floor_m", "pseudorange sigma floor (m)", 0.0, 100.0),
-    _f("pseudorange_sigma_elevation_m", "pseudorange sigma / sin(el) term (m)", 0.0, 100.0),
+    _f("pseudorange_sigma_floor_m", "DD: pseudorange sigma floor per receiver (m)", 0.0, 100.0),
+    _f("pseudorange_sigma_elevation_m", "DD: pseudorange sigma / sin(el) term (m)", 0.0, 100.0),
+    _f("spp_pseudorange_sigma_floor_m", "SPP: pseudorange sigma floor (m)", 0.0, 100.0),
+    _f("spp_pseudorange_sigma_elevation_m", "SPP: pseudorange sigma / sin(el) term (m)", 0.0, 100.0),
     _f("range_rate_sigma_floor_mps", "Doppler range-rate sigma floor (m/s)", 0.0, 10.0),
     _f("range_rate_sigma_elevation_mps", "Doppler range-rate sigma / sin(el) term (m/s)", 0.0, 10.0),
     ParamSpec("max_iterations", int, None, "least-squares iterations", 1, 100),
@@ -111,8 +113,8 @@ def load_gnss_settings(path: Path | None = None, overrides: dict[str, Any] | Non
                                     p["relative_humidity"], p["lapse_rate_k_per_m"])
     solver = SolverConfig(
         elevation_mask_rad=math.radians(p["elevation_mask_deg"]),
-        pseudorange_sigma_floor_m=p["pseudorange_sigma_floor_m"],
-        pseudorange_sigma_elevation_m=p["pseudorange_sigma_elevation_m"],
+        pseudorange_sigma_floor_m=p["spp_pseudorange_sigma_floor_m"],
+        pseudorange_sigma_elevation_m=p["spp_pseudorange_sigma_elevation_m"],
         range_rate_sigma_floor_mps=p["range_rate_sigma_floor_mps"],
         range_rate_sigma_elevation_mps=p["range_rate_sigma_elevation_mps"],
         max_iterations=p["max_iterations"], convergence_m=p["convergence_m"],
@@ -124,8 +126,8 @@ def load_gnss_settings(path: Path | None = None, overrides: dict[str, Any] | Non
         signal=p["signal"])
     dd = DdConfig(
         elevation_mask_rad=solver.elevation_mask_rad,
-        pseudorange_sigma_floor_m=solver.pseudorange_sigma_floor_m,
-        pseudorange_sigma_elevation_m=solver.pseudorange_sigma_elevation_m,
+        pseudorange_sigma_floor_m=p["pseudorange_sigma_floor_m"],
+        pseudorange_sigma_elevation_m=p["pseudorange_sigma_elevation_m"],
         range_rate_sigma_floor_mps=solver.range_rate_sigma_floor_mps,
         range_rate_sigma_elevation_mps=solver.range_rate_sigma_elevation_mps,
         reference_min_elevation_rad=math.radians(p["reference_min_elevation_deg"]),

@@ -57,11 +57,11 @@ def quiet_simulation(**overrides: Any) -> SimulationConfig:
 
 
 def white_noise_simulation(**overrides: Any) -> SimulationConfig:
-    """Errors exactly as the solvers' model: elevation-dependent white noise only."""
+    """Errors exactly as the DD model assumes: elevation-dependent white noise only."""
     s = settings()
     cfg = quiet_simulation(
-        code_sigma_floor_m=s.solver.pseudorange_sigma_floor_m,
-        code_sigma_elevation_m=s.solver.pseudorange_sigma_elevation_m,
+        code_sigma_floor_m=s.dd.pseudorange_sigma_floor_m,
+        code_sigma_elevation_m=s.dd.pseudorange_sigma_elevation_m,
         doppler_sigma_floor_mps=s.solver.range_rate_sigma_floor_mps,
         doppler_sigma_elevation_mps=s.solver.range_rate_sigma_elevation_mps)
     return dataclasses.replace(cfg, **overrides)

@@ -15,7 +15,7 @@ from insgps_ros.io.gnss_config import load_gnss_settings, load_simulation_config
 def test_shipped_file_loads() -> None:
     s = load_gnss_settings()
     assert s.solver.elevation_mask_rad == pytest.approx(math.radians(10.0))
-    assert s.dd.pseudorange_sigma_floor_m == s.solver.pseudorange_sigma_floor_m
+    assert s.dd.range_rate_sigma_floor_mps == s.solver.range_rate_sigma_floor_mps
     sim = load_simulation_config()
     assert sim.interval_s > 0 and sim.building_mask == () and sim.remote_outages_s == ()
 

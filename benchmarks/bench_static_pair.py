@@ -1,0 +1,114 @@
+"""Verification on the real static pair (../shared/data/static_pair): GPS L1 C/A only.
+
+DGPS (DD pseudorange, master at base_position.txt) and DD-Doppler velocity of the rover over the
+5 minutes, SPP of each receiver: mean and RMS of the east/north/up errors against the reference
+coordinates (truth velocity is zero), the formal sigmas and the a-posteriori variance factors
+(is the error consistent with the residuals?). Run: ``make bench BENCH=static_pair`` or
+``.venv/bin/python benchmarks/run.py static_pair``; config/gnss.yaml as shipped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from insgps_ros.io.gnss_config import load_gnss_settings
+from insgps_ros.io.rinex import read_nav_file, read_obs, read_obs_header
+from insgps_ros.nav import earth
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, spp_solutions
+from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
+from insgps_ros.nav.gnss.solutions import cov_enu
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "static_pair"
+
+
+def _reference(name: str) -> np.ndarray:
+    lat, lon, h = (float(v) for v in (DATA / name).read_text().split())
+    return earth.geodetic_to_ecef(math.radians(lat), math.radians(lon), h)
+
+
+def _stats(errors_l: np.ndarray, prefix: str, unit: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for i, axis in enumerate("enu"):
+        out[f"{prefix}_mean_{axis}_{unit}"] = round(float(errors_l[:, i].mean()), 4)
+        out[f"{prefix}_rms_{axis}_{unit}"] = round(float(np.sqrt(np.mean(errors_l[:, i] ** 2))), 4)
+    out[f"{prefix}_rms_3d_{unit}"] = round(float(np.sqrt(np.mean(np.sum(errors_l**2, axis=1)))), 4)
+    return out
+
+
+def run() -> dict[str, Any]:
+    if not DATA.is_dir():
+        raise FileNotFoundError(f"{DATA} is absent")
+    settings = load_gnss_settings()
+    nav = read_nav_file(DATA / "base.nav")
+    assert nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None
+    iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
+    store = EphemerisStore(settings.ephemeris, nav.ephemerides)
+    base, rover = _reference("base_position.txt"), _reference("rover_position.txt")
+    lat, lon, _ = earth.ecef_to_geodetic(rover)
+    r_l_e = earth.dcm_e_l(lat, lon).T
+    figures: dict[str, Any] = {"baseline_reference_m": round(float(np.linalg.norm(rover - base)), 4)}
+    header = read_obs_header(DATA / "base.obs").approx_position_e_m
+    if header is not None:
+        figures["base_header_minus_reference_m"] = round(float(np.linalg.norm(header - base)), 3)
+
+    for name, truth in (("base", base), ("rover", rover)):
+        t0 = time.perf_counter()
+        stats = PipelineStats()
+        sols = list(spp_solutions(read_obs(DATA / f"{name}.obs"), store, settings.solver, iono, stats))
+        rot = earth.dcm_e_l(*earth.ecef_to_geodetic(truth)[:2]).T
+        pos = np.array([rot @ (s.pos_e - truth) for s in sols])
+        vel = np.array([rot @ s.vel_e for s in sols if s.vel_e is not None])
+        figures[f"spp_{name}_epochs"] = len(sols)
+        figures.update(_stats(pos, f"spp_{name}", "m"))
+        figures.update(_stats(vel, f"spp_{name}_vel", "mps"))
+        factors = [s.spp.test_statistic / s.spp.dof for s in sols if s.spp is not None and s.spp.dof > 0]
+        figures[f"spp_{name}_variance_factor"] = round(float(np.mean(factors)), 3)
+        figures[f"spp_{name}_fde_exclusions"] = sum(len(s.spp.fde.excluded) for s in sols if s.spp)
+        figures[f"spp_{name}_seconds"] = round(time.perf_counter() - t0, 2)
+
+    t0 = time.perf_counter()
+    stats = PipelineStats()
+    sols = list(dgps_solutions(read_obs(DATA / "rover.obs"), read_obs(DATA / "base.obs"), base, store,
+                               settings.solver, settings.dd, iono, stats))
+    dgps = [s for s in sols if s.dgps is not None]
+    pos = np.array([r_l_e @ (s.pos_e - rover) for s in dgps])
+    sig = np.array([np.sqrt(np.diag(cov_enu(s.pos_cov_e, s.pos_e))) for s in dgps])
+    figures["dgps_epochs"] = len(dgps)
+    figures["dgps_fallback_spp"] = stats.fallback_spp
+    figures.update(_stats(pos, "dgps", "m"))
+    for i, axis in enumerate("enu"):
+        figures[f"dgps_formal_sigma_{axis}_m"] = round(float(sig[:, i].mean()), 4)
+    resid = np.concatenate([list(s.dgps.residuals_m.values()) for s in dgps if s.dgps is not None])
+    figures["dgps_dd_residual_rms_m"] = round(float(np.sqrt(np.mean(resid**2))), 4)
+    figures["dgps_variance_factor"] = round(float(np.mean(
+        [s.dgps.test_statistic / s.dgps.dof for s in dgps if s.dgps is not None and s.dgps.dof > 0])), 3)
+    figures["dgps_fde_exclusions"] = sum(len(s.dgps.fde.excluded) for s in dgps if s.dgps is not None)
+    figures["dgps_mean_satellites"] = round(float(np.mean([s.n_satellites for s in dgps])), 2)
+    figures["dgps_mean_hdop"] = round(float(np.mean([s.dgps.dops.hdop for s in dgps if s.dgps])), 3)
+    figures["dgps_mean_vdop"] = round(float(np.mean([s.dgps.dops.vdop for s in dgps if s.dgps])), 3)
+    figures["reference_switches"] = stats.reference_switches
+
+    vel_sols = [s for s in dgps if s.dd_velocity is not None]
+    vel = np.array([r_l_e @ s.vel_e for s in vel_sols if s.vel_e is not None])
+    vsig = np.array([np.sqrt(np.diag(cov_enu(s.vel_cov_e, s.pos_e))) for s in vel_sols
+                     if s.vel_cov_e is not None])
+    figures["ddvel_epochs"] = len(vel)
+    figures.update(_stats(vel, "ddvel", "mps"))
+    for i, axis in enumerate("enu"):
+        figures[f"ddvel_formal_sigma_{axis}_mps"] = round(float(vsig[:, i].mean()), 4)
+    vres = np.concatenate([list(s.dd_velocity.residuals_mps.values()) for s in vel_sols
+                           if s.dd_velocity is not None])
+    figures["ddvel_dd_residual_rms_mps"] = round(float(np.sqrt(np.mean(vres**2))), 4)
+    figures["ddvel_variance_factor"] = round(float(np.mean(
+        [s.dd_velocity.test_statistic / s.dd_velocity.dof for s in vel_sols
+         if s.dd_velocity is not None and s.dd_velocity.dof > 0])), 3)
+    figures["ddvel_fde_exclusions"] = sum(len(s.dd_velocity.fde.excluded) for s in vel_sols
+                                          if s.dd_velocity is not None)
+    figures["dgps_seconds"] = round(time.perf_counter() - t0, 2)
+    return figures
