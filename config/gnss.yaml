@@ -71,13 +71,15 @@ gnss_simulation:
     true_temperature_sea_level_degc: 25.0
     true_relative_humidity: 0.8
     true_lapse_rate_k_per_m: 0.0065
-    code_sigma_floor_m: 0.15
-    code_sigma_elevation_m: 0.15
+    # code noise + multipath together about the "gnss" node's DD pseudorange sigma, so that
+    # simulated runs look like the real static pair (DD residual RMS ~0.3 m)
+    code_sigma_floor_m: 0.07
+    code_sigma_elevation_m: 0.07
     phase_sigma_floor_m: 0.002
     phase_sigma_elevation_m: 0.002
     doppler_sigma_floor_mps: 0.005
     doppler_sigma_elevation_mps: 0.005
-    code_multipath_sigma_m: 0.2                # at the zenith, scaled by 1 / sin el
+    code_multipath_sigma_m: 0.1                # at the zenith, scaled by 1 / sin el
     phase_multipath_sigma_m: 0.003
     multipath_correlation_s: 30.0
     cn0_zenith_dbhz: 48.0

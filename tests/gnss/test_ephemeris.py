@@ -136,6 +136,8 @@ def test_store_selection_rules() -> None:
     assert realtime.select(4, t_base + 7100 * NS_PER_S) is e0
     lenient = EphemerisStore(dataclasses.replace(POLICY, use_unhealthy=True), [e0, e1, sick])
     assert lenient.select(4, t_base + 3601 * NS_PER_S) is sick
+    assert store.by_iode(4, 10, t_base + 3601 * NS_PER_S) is e0
+    assert store.by_iode(4, 13, t_base) is None
 
 
 def test_invalid_orbit_is_refused() -> None:

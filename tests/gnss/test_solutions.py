@@ -157,3 +157,29 @@ def test_static_pair_spp_and_dgps_on_real_data() -> None:
         assert np.all(np.abs(pos_err[-1]) < 4 * sd + 0.3)      # consistent with the reported sigma
     assert np.linalg.norm(np.mean(pos_err, axis=0)) < 0.6
     assert np.sqrt(np.mean(np.square(vel))) < 0.03
+
+
+def test_pipeline_through_an_urban_run_with_an_outage() -> None:
+    """The shipped simulator settings (multipath, ionosphere and troposphere model errors, clock
+    steering, 2 ms tag offset) plus a building mask and a 5 s outage of the remote: no solution
+    during the outage, DGPS again right after it, errors within a few formal sigmas."""
+    from insgps_ros.io.gnss_config import load_simulation_config
+    from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions
+
+    s = helpers.settings()
+    cfg = dataclasses.replace(load_simulation_config(),
+                              building_mask=((math.radians(200), math.radians(300), math.radians(40)),),
+                              remote_outages_s=((10.0, 15.0),))
+    res, store, iono = helpers.run_sim(cfg, 25)
+    stats = PipelineStats()
+    sols = list(dgps_solutions(res.remote, res.master, res.master_pos_e, store, s.solver, s.dd, iono, stats))
+    times = [sol.gps_ns for sol in sols]
+    outage = [res.truth.gps_ns[k] for k in range(10, 15)]
+    assert not set(times) & set(outage)
+    assert len(sols) == 20 and all(sol.mode == "dgps" for sol in sols)
+    assert stats.pairing.paired == 25 and stats.skipped
+    truth = dict(zip(res.truth.gps_ns, res.truth.remote_pos_e, strict=True))
+    for sol in sols:
+        err = sol.pos_e - truth[sol.gps_ns]
+        assert float(err @ np.linalg.solve(sol.pos_cov_e, err)) < 30.0     # chi2(3) 99.999 %: 25
+        assert np.linalg.norm(err) < 3.0

@@ -242,6 +242,15 @@ class EphemerisStore:
                 best, best_key = eph, key
         return best
 
+    def by_iode(self, prn: int, iode: int, gps_ns: int) -> GpsEphemeris | None:
+        """The data set with this IODE valid at ``gps_ns`` (corrections such as RTCM or SBAS name
+        the IODE they refer to), or None."""
+        for eph in self._by_prn.get(prn, []):
+            if eph.iode == iode and abs(time_from_toe_s(eph, gps_ns)) <= (
+                    eph.fit_interval_h * 1800.0 + self.policy.fit_margin_s):
+                return eph
+        return None
+
     def state(self, prn: int, gps_ns: int) -> SatelliteState | None:
         eph = self.select(prn, gps_ns)
         return None if eph is None else satellite_state(eph, gps_ns)
