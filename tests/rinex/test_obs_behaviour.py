@@ -6,6 +6,7 @@ from __future__ import annotations
 import bz2
 import datetime as dt
 import gzip
+import io
 import math
 import subprocess
 import tracemalloc
@@ -19,7 +20,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from insgps_ros.io.errors import DataError
-from insgps_ros.io.rinex import read_obs, read_obs_header
+from insgps_ros.io.rinex import read_nav, read_obs, read_obs_header
 from insgps_ros.io.rinex import source as rinex_source
 from insgps_ros.io.rinex.codes import carrier_frequency_hz, rinex2_to_rinex3
 from insgps_ros.io.rinex.timesys import leap_seconds_at, seconds_text_to_ns, to_gps_ns
@@ -317,3 +318,53 @@ def test_reading_is_streamed_in_constant_memory(tmp_path: Path) -> None:
         assert count == n
     assert path.stat().st_size > 2_500_000
     assert peaks[1] < 1.5 * peaks[0] + 200_000, peaks
+
+
+class _ForwardOnly(io.RawIOBase):
+    """A pipe-like stream: read(n) only, no seek, no name."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = io.BytesIO(data)
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer: Any) -> int:
+        chunk = self._data.read(min(len(buffer), 700))   # short reads, like a pipe
+        buffer[:len(chunk)] = chunk
+        return len(chunk)
+
+    def seekable(self) -> bool:
+        return False
+
+
+def test_byte_streams_read_like_files(shared_data: Path) -> None:
+    rinex = shared_data / "rinex"
+    for name in ("demo3.10o", "demo.10o", "ab430140.18o.zip", "ac660270.18o.Z",
+                 "P43300USA_R_20190012056_17M_15S_MO.crx"):
+        want = [(e.gps_ns, e.observations) for e in read_obs(rinex / name)]
+        data = (rinex / name).read_bytes()
+        streams = [_ForwardOnly(data)]
+        if not name.endswith((".zip", ".Z")):   # one compression layer: .crx.gz yes, .zip.gz no
+            streams.append(_ForwardOnly(gzip.compress(data)))
+        for stream in streams:
+            reader = read_obs(stream)   # type: ignore[arg-type]
+            assert reader.name == "<_ForwardOnly stream>"
+            assert [(e.gps_ns, e.observations) for e in reader] == want, name
+    with (rinex / "demo.10n").open("rb") as f:
+        assert len(read_nav(f)) == 2
+    bad = _ForwardOnly(b"garbage\n")
+    with pytest.raises(DataError, match=r"<_ForwardOnly stream>:1: not a RINEX file"):
+        read_obs(bad)   # type: ignore[arg-type]
+
+
+def test_rinex2_types_continued_on_a_second_line(tmp_path: Path) -> None:
+    types = ["C1", "P1", "L1", "D1", "S1", "C2", "P2", "L2", "D2", "S2", "C5"]
+    lines = obs2_header(types) + epoch2(0.0, ["G05"]) + sat_lines2(
+        [field(float(i + 1)) for i in range(len(types))])
+    reader = read_obs(write(tmp_path, lines, "t.10o"))
+    assert reader.header.obs_types_rinex2 == types
+    (ep,) = reader
+    by_signal = {o.signal: o for o in ep.observations}
+    assert by_signal["2X"].pseudorange_m == 6.0 and by_signal["5X"].pseudorange_m == 11.0
+    assert by_signal["2W"].doppler_hz == 9.0

@@ -39,13 +39,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from insgps_ros.io.errors import DataError
 from insgps_ros.io.rinex import timesys
 from insgps_ros.io.rinex.cursor import LineCursor
 from insgps_ros.io.rinex.header import RinexHeader, parse_header
-from insgps_ros.io.rinex.source import open_rinex_text
+from insgps_ros.io.rinex.source import Source, open_rinex_text, source_name
 from insgps_ros.io.rinex.stats import ReadStats
 from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris
 from insgps_ros.nav.gpstime import to_week_tow
@@ -80,10 +79,11 @@ def _number(text: str) -> float:
     return value
 
 
-def read_nav_file(path: str | Path, *, strict: bool = False) -> NavResult:
-    """Read a RINEX 2/3 navigation file; GPS LNAV records -> :class:`GpsEphemeris`."""
-    stats = ReadStats(str(path), strict=strict)
-    with open_rinex_text(path) as lines:
+def read_nav_file(source: Source, *, strict: bool = False) -> NavResult:
+    """Read a RINEX 2/3 navigation file or byte stream; GPS LNAV records -> :class:`GpsEphemeris`."""
+    path = source_name(source)
+    stats = ReadStats(path, strict=strict)
+    with open_rinex_text(source) as lines:
         header, body, n_lines = parse_header(lines, path)
         if header.file_type not in ("N", "G", "H"):
             raise DataError(f"{path}:1: not a navigation file (RINEX file type {header.file_type!r})")
