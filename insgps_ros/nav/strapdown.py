@@ -275,3 +275,51 @@ def apply_correction(state: StrapdownState, delta_pos_e: FloatArray, delta_vel_e
     q = quat_normalize(quat_mult(rotvec_to_quat(np.asarray(rotation_e, dtype=np.float64)), state.q_e_b))
     return replace(state, pos_e=state.pos_e + np.asarray(delta_pos_e), vel_e=state.vel_e + np.asarray(
         delta_vel_e), q_e_b=q)
+
+
+class Mechanizer:
+    """Free-running mechanization over consecutive 64 Hz blocks (compensation output).
+
+    Each block row is an interval mean ending at ``gps_ns_end[i]`` over ``dt_ns``. Rows ending at
+    or before the current state time are skipped; a row whose interval contains the state time is
+    integrated over the remaining part only (so any start epoch works); then full steps. A row
+    starting after the state time means samples are missing: NavError naming the times.
+    """
+
+    def __init__(self, state: StrapdownState, config: StrapdownConfig = StrapdownConfig()) -> None:
+        self.state = state
+        self.config = config
+
+    def process(self, gps_ns_end: IntArray, omega_ib_b: FloatArray, f_b: FloatArray,
+                dt_ns: int) -> StateHistory:
+        ends = np.asarray(gps_ns_end, dtype=np.int64)
+        keep = ends > self.state.gps_ns
+        ends = ends[keep]
+        omega = np.asarray(omega_ib_b, dtype=np.float64)[keep]
+        f = np.asarray(f_b, dtype=np.float64)[keep]
+        parts: list[StateHistory] = []
+        if len(ends) and ends[0] - dt_ns != self.state.gps_ns:
+            start = int(ends[0]) - dt_ns
+            if start > self.state.gps_ns:
+                raise NavError(f"mechanization: no samples between GPS ns {self.state.gps_ns} and {start}")
+            self.state = step(self.state, omega[0], f[0], int(ends[0]) - self.state.gps_ns, self.config)
+            parts.append(StateHistory(ends[:1].copy(), self.state.pos_e[None], self.state.vel_e[None],
+                                      self.state.q_e_b[None]))
+            ends, omega, f = ends[1:], omega[1:], f[1:]
+        if len(ends):
+            if np.any(np.diff(ends) != dt_ns):
+                raise NavError("mechanization: block times are not consecutive intervals of "
+                               f"{dt_ns} ns")
+            self.state, hist = integrate(self.state, omega, f, dt_ns, self.config)
+            parts.append(hist)
+        return concat_histories(parts)
+
+
+def concat_histories(parts: list[StateHistory]) -> StateHistory:
+    """One history from consecutive pieces."""
+    if not parts:
+        return StateHistory(np.empty(0, np.int64), np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 4)))
+    if len(parts) == 1:
+        return parts[0]
+    return StateHistory(np.concatenate([p.gps_ns for p in parts]), np.concatenate([p.pos_e for p in parts]),
+                        np.concatenate([p.vel_e for p in parts]), np.concatenate([p.q_e_b for p in parts]))

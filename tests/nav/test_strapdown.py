@@ -161,3 +161,34 @@ def test_apply_correction() -> None:
     np.testing.assert_allclose(fixed.pos_e, st.pos_e, atol=1e-9)
     np.testing.assert_allclose(fixed.vel_e, st.vel_e, atol=1e-12)
     assert float(att.rotation_angle_between(fixed.dcm_e_b, true_dcm)) < 1e-12
+
+
+def test_ideal_sensors_ten_minute_van_through_the_full_chain() -> None:
+    """Issue 3 acceptance: ideal MotionPak (volts, no errors, no quantization), raw 640 Hz ->
+    Butterworth + 10:1 average -> channel calibration -> mechanization, exact initial state.
+
+    Measured when written: position 7.9e-5 m, velocity 2.1e-7 m/s, attitude 1.0e-6 deg (max over
+    the 10 min). Bounds held here: 1 mm, 1e-5 m/s, 1e-4 deg (well inside "cm and millidegrees").
+    """
+    from insgps_ros.nav.imu import compensation as cp
+    from insgps_ros.nav.imu import motionpak as mp
+
+    traj = tr.van_trajectory(10.0, start_gps_ns=1_400_000_000 * 10**9)
+    channels = cp.ChannelCalibration(np.array([2.8648] * 3 + [0.12746] * 3 + [0.01]),
+                                     np.array([0.0] * 6 + [2.7315]))
+    sim = mp.MotionPakSimulator(mp.MotionPakModel.ideal(), channels, daq=None,
+                                power_on_gps_ns=traj.start_gps_ns)
+    chain = cp.ImuCompensator(cp.LowpassDesign(), cp.SensorCompensation(), channels)
+    t0 = traj.sample(np.array([0.0]))
+    mech = sd.Mechanizer(sd.StrapdownState(t0.gps_ns[0], t0.pos_e[0], t0.vel_e[0], t0.q_e_b[0]))
+    parts = []
+    for ns, volts in mp.simulate(traj, sim, block_samples=50_000):
+        out = chain.process(int(ns[0]), volts)
+        parts.append(mech.process(out.gps_ns_end, out.omega_ib_b, out.f_b, out.dt_ns))
+    full = sd.concat_histories(parts)
+    inside = full.gps_ns <= traj.start_gps_ns + 600 * 10**9
+    truth = traj.sample_gps(full.gps_ns[inside])
+    hist = sd.StateHistory(full.gps_ns[inside], full.pos_e[inside], full.vel_e[inside], full.q_e_b[inside])
+    assert len(hist) > 38_000
+    dp, dv, da = _errors(hist, truth, first=0)
+    assert dp < 1e-3 and dv < 1e-5 and da < 1e-4, (dp, dv, da)
