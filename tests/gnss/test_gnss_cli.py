@@ -17,7 +17,7 @@ from insgps_ros.nav import earth
 from . import helpers
 
 # base_position.txt converted to ECEF (m); its X is negative, as for most of the world
-BASE_REF = "-3817680.7270,3562839.5216,3650159.2407"
+BASE_REF = "-3817681.1213,3562839.4311,3650159.1593"
 EPOCHS = 12
 
 
