@@ -187,3 +187,14 @@ def test_nav_matches_georinex(shared_data: Path, folder: str, name: str, count: 
     present = {(i, j) for i in range(ds.sizes["time"]) for j in range(len(sats))
                if not math.isnan(float(ds["sqrtA"].values[i, j]))}
     assert present == found
+
+
+def test_lli_where_georinex_has_none(shared_data: Path) -> None:
+    """georinex drops the L5I LLI column of the .crx file; the crx2rnx text of epoch 20:57:00 reads
+    'S35  38000353.933 7 199693217.09717 ... 149121461.53817': LLI 1 on L1C and on L5I."""
+    path = shared_data / "rinex" / "P43300USA_R_20190012056_17M_15S_MO.crx"
+    t = to_gps_ns(2019, 1, 1, 20, 57, 0, "GPS")
+    epoch = next(e for e in read_obs(path) if e.gps_ns == t)
+    s35 = {o.signal: o for o in epoch.observations if o.sat_id == "S35"}
+    assert s35["1C"].carrier_phase_cycles == 199693217.097 and s35["1C"].cycle_slip
+    assert s35["5I"].carrier_phase_cycles == 149121461.538 and s35["5I"].cycle_slip

@@ -115,3 +115,22 @@ def test_not_rinex_and_wrong_kind_are_refused(shared_data: Path) -> None:
         read_obs(shared_data / "static_pair" / "base.nav")
     with pytest.raises(DataError, match=r"base\.obs:1: not a navigation file"):
         read_nav_file(shared_data / "static_pair" / "base.obs")
+
+
+def test_every_shared_rinex_file_is_read_or_refused(shared_data: Path) -> None:
+    """Each file of rinex/ and static_pair/ either reads (obs or nav, by its header) or is refused
+    with a DataError naming it; the refusals are exactly the two coordinate text files."""
+    refused = []
+    for path in sorted([*(shared_data / "rinex").iterdir(), *(shared_data / "static_pair").iterdir()]):
+        try:
+            kind = read_obs_header(path).file_type
+        except DataError as err:
+            if "not an observation file" in str(err):
+                read_nav_file(path)
+                continue
+            assert str(err).startswith(f"{path}:1: not a RINEX file")
+            refused.append(path.name)
+            continue
+        assert kind == "O"
+        list(read_obs(path))
+    assert refused == ["base_position.txt", "rover_position.txt"]
