@@ -80,7 +80,7 @@ def log_records(path: str | Path, role: ReceiverRole = ReceiverRole.REMOTE, rece
 
 def observation_epochs(path: str | Path, role: ReceiverRole, receiver_id: str = "",
                        reference_gps_ns: int | None = None) -> Iterator[ObservationEpoch]:
-    """Observation epochs (UBX RXM-RAWX / RXM-RAW, RTCM 1002/1004/MSM) of a log, in time order."""
+    """Observation epochs (UBX RXM-RAWX / RXM-RAW, RTCM 1002/1004/MSM) of a log, in stream order."""
     for record in log_records(path, role, receiver_id, reference_gps_ns):
         if isinstance(record, ObservationEpoch):
             yield record

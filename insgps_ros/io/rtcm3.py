@@ -113,6 +113,7 @@ def _invalid(value: float, marker: float) -> bool:
 class _Pending:
     gps_ns: int
     observations: list[SignalObservation] = field(default_factory=list)
+    more: bool = False              # the last message said more of this epoch follow
 
 
 class RtcmDecoder:
@@ -181,6 +182,7 @@ class RtcmDecoder:
         if self._pending is None:
             self._pending = _Pending(gps_ns)
         self._pending.observations += observations
+        self._pending.more = more
         self._last_time_ns = gps_ns
         if not more:
             out += self._emit()
@@ -256,7 +258,14 @@ class RtcmDecoder:
         system = MSM_SYSTEMS[number // 10]
         kind = number % 10
         meta, sats, cells = parse_msm(msg)
-        gps_ns = self._gps_time(int(meta["epoch"]), GPS_MINUS_BDT_S if system is GnssSystem.BEIDOU else 0)
+        tow_ms = int(meta["epoch"])
+        gps_ns = self._gps_time(tow_ms, GPS_MINUS_BDT_S if system is GnssSystem.BEIDOU else 0)
+        if (system is GnssSystem.BEIDOU and self._pending is not None and self._pending.more
+                and gps_ns != self._pending.gps_ns and self._gps_time(tow_ms) == self._pending.gps_ns):
+            # the previous message announced more of its epoch, and this BeiDou time of week is
+            # that epoch's GPS time: an encoder that tagged BeiDou in GPS time (seen in 2012 data)
+            gps_ns = self._pending.gps_ns
+            self.decoded["beidou_tagged_in_gps_time"] += 1
         rough: dict[int, tuple[float, float]] = {}
         for sat in sats:
             whole_ms = int(sat["DF397"])
