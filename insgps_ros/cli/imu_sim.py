@@ -1,0 +1,91 @@
+"""``insgps imu-sim``: simulate a MotionPak along a named trajectory; write IMU CSV and truth CSV.
+
+    insgps imu-sim --scenario van|aircraft|static --minutes M --imu IMU.csv --truth TRUTH.csv
+                   [--units volts|engineering] [--ideal] [--seed N] [--power-on-minutes P]
+                   [--config motionpak.yaml] [--truth-rate-hz 64] [--start-week W --start-tow S]
+
+The sensor model and channel calibration come from config/motionpak.yaml (``--config``);
+``--ideal`` switches every sensor error off (the oracle case; volts are then not quantized).
+``--power-on-minutes`` is how long the unit has been on at the start (its warm-up state).
+The truth file has the trajectory CSV layout at ``--truth-rate-hz``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+NAME = "imu-sim"
+HELP = "simulate MotionPak IMU samples along a trajectory (IMU CSV + truth trajectory CSV)"
+log = logging.getLogger("insgps.imu_sim")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", choices=("van", "aircraft", "static"), default="van")
+    parser.add_argument("--minutes", type=float, default=10.0, help="duration (van: any; aircraft: 10)")
+    parser.add_argument("--imu", type=Path, required=True, help="IMU CSV to write")
+    parser.add_argument("--truth", type=Path, required=True, help="truth trajectory CSV to write")
+    parser.add_argument("--units", choices=("volts", "engineering"), default="volts")
+    parser.add_argument("--ideal", action="store_true", help="no sensor errors at all")
+    parser.add_argument("--seed", type=int, default=None, help="override the model's seed")
+    parser.add_argument("--power-on-minutes", type=float, default=0.0, help="time since power-on at the start")
+    parser.add_argument("--config", type=Path, default=None, help="sensor model (default config/motionpak.yaml)")
+    parser.add_argument("--truth-rate-hz", type=float, default=64.0)
+    parser.add_argument("--start-week", type=int, default=2300)
+    parser.add_argument("--start-tow", type=float, default=345_600.0)
+
+
+def run(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+
+    from insgps_ros.io import imu_params
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.io.imu_csv import ImuCsvWriter
+    from insgps_ros.io.trajectory_csv import TrajectoryWriter
+    from insgps_ros.nav import trajectory as tr
+    from insgps_ros.nav.errors import NavError
+    from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
+    from insgps_ros.nav.imu import motionpak as mp
+
+    try:
+        start_ns = from_week_tow(args.start_week, args.start_tow)
+        if args.scenario == "van":
+            traj = tr.van_trajectory(args.minutes, start_gps_ns=start_ns)
+        elif args.scenario == "aircraft":
+            traj = tr.aircraft_trajectory(start_gps_ns=start_ns)
+        else:
+            traj = tr.static_trajectory(args.minutes * 60.0, start_gps_ns=start_ns)
+        overrides = {} if args.seed is None else {"seed": args.seed}
+        model = mp.MotionPakModel.ideal() if args.ideal else imu_params.load_motionpak_model(args.config, overrides)
+        channels, daq = imu_params.load_channels(args.config)
+        power_on = start_ns - round(args.power_on_minutes * 60.0 * NS_PER_S)
+        sim = mp.MotionPakSimulator(model, channels, None if args.ideal else daq, power_on)
+        volts = args.units == "volts"
+        n_imu = 0
+        with open(args.imu, "w") as fh:
+            writer = ImuCsvWriter(fh, args.units, [f"insgps imu-sim --scenario {args.scenario} "
+                                                   f"--minutes {args.minutes} {'--ideal ' if args.ideal else ''}"
+                                                   f"seed {model.seed}"])
+            for ns, samples in mp.simulate(traj, sim, volts=volts):
+                writer.write(ns, samples)
+                n_imu += len(ns)
+        with open(args.truth, "w") as fh:
+            tw = TrajectoryWriter(fh, comments=[f"truth of insgps imu-sim --scenario {args.scenario}"])
+            ns = traj.sample_times_ns(args.truth_rate_hz)
+            s = traj.sample_gps(ns)
+            deg = 180.0 / math.pi
+            for i in range(len(ns)):
+                tw.write(int(ns[i]), {
+                    "lat_deg": s.lat_rad[i] * deg, "lon_deg": s.lon_rad[i] * deg, "height_m": s.height_m[i],
+                    "vel_e_mps": s.vel_l[i, 0], "vel_n_mps": s.vel_l[i, 1], "vel_u_mps": s.vel_l[i, 2],
+                    "roll_deg": s.roll_rad[i] * deg, "pitch_deg": s.pitch_rad[i] * deg,
+                    "heading_deg": float(np.mod(s.heading_rad[i] * deg, 360.0))})
+    except (DataError, NavError, OSError) as err:
+        log.error("%s", err)
+        return 2
+    print(f"insgps imu-sim: {n_imu} IMU samples ({args.units}) -> {args.imu}; {len(ns)} truth rows -> "
+          f"{args.truth}; DAQ clipped {sim.clipped} values")
+    return 0
