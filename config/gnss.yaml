@@ -47,7 +47,10 @@ gnss:
     # double differences
     reference_min_elevation_deg: 15.0     # keep the reference satellite while above this
     reference_switch_margin_deg: 30.0     # ... unless another is higher by more than this
-    max_pair_dt_s: 0.1                    # largest master/remote time-tag difference paired
+    # largest master/remote time-tag difference paired (s). Each receiver's geometry is computed
+    # for its own reception time, so this may be up to half the master interval (a remote faster
+    # than the master); what the age leaves is the atmosphere's change over it (mm/s).
+    max_pair_dt_s: 0.5
 
 gnss_simulation:
   ros__parameters:

@@ -167,3 +167,24 @@ def test_too_few_common_satellites_is_an_error() -> None:
     rem = dataclasses.replace(rem, observations=[o for o in rem.observations if o.prn in keep])
     with pytest.raises(NavError, match="common satellites"):
         form_double_differences(EpochPair(rem, mas), store, res.master_pos_e, res.truth.remote_pos_e[0], s.dd)
+
+
+def test_remote_faster_than_master_pairs_with_older_master_epochs() -> None:
+    """A 5 Hz remote against a 1 Hz master: each remote epoch pairs with a master epoch up to
+    0.4 s away; because each receiver's geometry is computed for its own reception time, the
+    noise-free DDs are still predicted to the millimetre. What the age of the master data does
+    leave is the change of the atmosphere over it (the ionosphere is switched off here: Klobuchar
+    changes by mm/s at low elevation) and, on real data, satellite clock noise."""
+    s = helpers.settings(max_pair_dt_s=0.5)
+    cfg = helpers.quiet_simulation(interval_s=0.2, master_tag_offset_s=0.0, iono_scale=0.0)
+    res, store, _ = helpers.run_sim(cfg, 11)
+    master = res.master[::5]                   # tags 0, 1, 2 s; remote every 0.2 s
+    pairs = list(pair_epochs(res.remote, master, s.dd.max_pair_dt_s))
+    assert len(pairs) == 11
+    assert max(abs(p.tag_difference_s) for p in pairs) == pytest.approx(0.4, abs=1e-3)
+    for k, pr in enumerate(pairs):
+        pos, vel = res.truth.remote_pos_e[k], res.truth.remote_vel_e[k]
+        dd = form_double_differences(pr, store, res.master_pos_e, pos, s.dd)
+        np.testing.assert_allclose(dd.pseudorange.values, dd.predict_pseudorange(pos)[0], atol=2e-3)
+        assert dd.range_rate is not None
+        np.testing.assert_allclose(dd.range_rate.values, dd.predict_range_rate(pos, vel)[0], atol=2e-4)
