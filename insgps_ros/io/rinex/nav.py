@@ -68,6 +68,25 @@ class NavResult:
     ignored_by_system: dict[str, int] = field(default_factory=dict)
 
 
+# The GPS record as a table: GpsEphemeris field, line (0 = epoch line), slot (0-3), RINEX name,
+# integer. The week, fit interval and transmission time have rules of their own (_gps_record).
+_GPS_FIELDS: tuple[tuple[str, int, int, str, bool], ...] = (
+    ("af0_s", 0, 0, "af0", False), ("af1_sps", 0, 1, "af1", False),
+    ("af2_sps2", 0, 2, "af2", False),
+    ("iode", 1, 0, "IODE", True), ("crs_m", 1, 1, "Crs", False),
+    ("delta_n_radps", 1, 2, "Delta n", False), ("m0_rad", 1, 3, "M0", False),
+    ("cuc_rad", 2, 0, "Cuc", False), ("eccentricity", 2, 1, "e", False),
+    ("cus_rad", 2, 2, "Cus", False), ("sqrt_a_sqrtm", 2, 3, "sqrt(A)", False),
+    ("toe_s", 3, 0, "Toe", False), ("cic_rad", 3, 1, "Cic", False),
+    ("omega0_rad", 3, 2, "OMEGA0", False), ("cis_rad", 3, 3, "Cis", False),
+    ("i0_rad", 4, 0, "i0", False), ("crc_m", 4, 1, "Crc", False),
+    ("omega_rad", 4, 2, "omega", False), ("omega_dot_radps", 4, 3, "OMEGA DOT", False),
+    ("idot_radps", 5, 0, "IDOT", False),
+    ("ura_m", 6, 0, "SV accuracy", False), ("health", 6, 1, "SV health", True),
+    ("tgd_s", 6, 2, "TGD", False), ("iodc", 6, 3, "IODC", True),
+)
+
+
 def _number(text: str) -> float:
     """A RINEX nav number ("-.839701388031D-03", " 5.1536E+03"); ValueError if unreadable."""
     s = text.strip().replace("D", "E").replace("d", "e")
@@ -195,19 +214,9 @@ def _gps_record(record: list[str], rinex3: bool) -> GpsEphemeris:
     tx = field_value(7, 0, "transmission time", optional=True)
     if not math.isfinite(tx) or abs(tx) >= _UNKNOWN_TX_TIME_S:
         tx = -1.0
-    health = field_value(6, 1, "SV health")
-    return GpsEphemeris(
-        prn=prn, week=week, toe_s=field_value(3, 0, "Toe"), toc_s=toc_tow,
-        sqrt_a_sqrtm=field_value(2, 3, "sqrt(A)"), eccentricity=field_value(2, 1, "e"),
-        i0_rad=field_value(4, 0, "i0"), omega0_rad=field_value(3, 2, "OMEGA0"),
-        omega_rad=field_value(4, 2, "omega"), m0_rad=field_value(1, 3, "M0"),
-        delta_n_radps=field_value(1, 2, "Delta n"), idot_radps=field_value(5, 0, "IDOT"),
-        omega_dot_radps=field_value(4, 3, "OMEGA DOT"), cuc_rad=field_value(2, 0, "Cuc"),
-        cus_rad=field_value(2, 2, "Cus"), crc_m=field_value(4, 1, "Crc"),
-        crs_m=field_value(1, 1, "Crs"), cic_rad=field_value(3, 1, "Cic"),
-        cis_rad=field_value(3, 3, "Cis"), af0_s=field_value(0, 0, "af0"),
-        af1_sps=field_value(0, 1, "af1"), af2_sps2=field_value(0, 2, "af2"),
-        tgd_s=field_value(6, 2, "TGD"), iode=int(field_value(1, 0, "IODE")),
-        iodc=int(field_value(6, 3, "IODC")), health=int(health),
-        ura_m=field_value(6, 0, "SV accuracy"), fit_interval_h=fit, transmission_tow_s=tx,
-    )
+    values: dict[str, float | int] = {}
+    for attr, line_index, slot, name, integer in _GPS_FIELDS:
+        value = field_value(line_index, slot, name)
+        values[attr] = int(value) if integer else value
+    return GpsEphemeris(prn=prn, week=week, toc_s=toc_tow, fit_interval_h=fit,
+                        transmission_tow_s=tx, **values)  # type: ignore[arg-type]
