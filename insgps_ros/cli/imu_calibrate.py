@@ -1,0 +1,95 @@
+"""``insgps imu-calibrate``: fit the temperature polynomials of §3.2.2 from a static IMU record.
+
+    insgps imu-calibrate --imu STATIC.csv --lat-deg 51.08 --height-m 1100 [--roll-deg 0 --pitch-deg 0]
+                         --heading-deg 30 [--degree 2] [--config compensation.yaml]
+                         [--channels motionpak.yaml] --out NEW_compensation.yaml
+
+The unit stands still at the given latitude/height in the given attitude (eq. 3.3 angles) while
+it warms up. The record is low-passed and averaged as in navigation, the known Earth rate and
+gravity are removed (with the scale/misalignment of ``--config``), and gyro drift and
+accelerometer bias polynomials of the temperature are fitted by least squares. The output is a
+complete compensation file: ``--config``'s filter and scale/misalignment values plus the fit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+from pathlib import Path
+
+NAME = "imu-calibrate"
+HELP = "fit temperature polynomials of gyro drift and accelerometer bias from a static IMU record"
+log = logging.getLogger("insgps.imu_calibrate")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--imu", type=Path, required=True, help="static IMU CSV (engineering or volts)")
+    parser.add_argument("--lat-deg", type=float, required=True)
+    parser.add_argument("--height-m", type=float, required=True)
+    parser.add_argument("--roll-deg", type=float, default=0.0)
+    parser.add_argument("--pitch-deg", type=float, default=0.0)
+    parser.add_argument("--heading-deg", type=float, required=True)
+    parser.add_argument("--degree", type=int, default=2, help="polynomial degree (0..5)")
+    parser.add_argument("--config", type=Path, default=None, help="compensation file to start from")
+    parser.add_argument("--channels", type=Path, default=None, help="volts calibration (motionpak.yaml)")
+    parser.add_argument("--out", type=Path, required=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from insgps_ros.io import imu_params
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.io.imu_csv import read_imu_csv
+    from insgps_ros.nav.attitude import dcm_l_b_from_euler, yaw_from_heading
+    from insgps_ros.nav.errors import NavError
+    from insgps_ros.nav.imu.calibration import fit_static
+    from insgps_ros.nav.imu.compensation import ACCEL, GYRO, TEMP, LowpassAverager
+
+    try:
+        cfg = imu_params.load_compensation(args.config)
+        channels, _ = imu_params.load_channels(args.channels)
+        avg = LowpassAverager(cfg.design, cfg.tolerance_ns)
+        parts = []
+        units = None
+        for block in read_imu_csv(args.imu):
+            units = block.units
+            try:
+                parts.append(avg.process(int(block.gps_ns[0]), block.samples).values)
+            except NavError as err:
+                raise DataError(f"{args.imu}:{block.lines[0]}: {err}") from err
+        if not parts:
+            raise DataError(f"{args.imu}: no samples")
+        values = np.concatenate(parts)
+        if units == "volts":
+            values = channels.to_units(values)
+        d2r = math.pi / 180.0
+        dcm = dcm_l_b_from_euler(args.roll_deg * d2r, args.pitch_deg * d2r,
+                                 float(yaw_from_heading(args.heading_deg * d2r)))
+        result = fit_static(values[:, TEMP], values[:, GYRO], values[:, ACCEL], dcm, args.lat_deg * d2r,
+                            args.height_m, args.degree, cfg.compensation.temp_ref_C,
+                            cfg.compensation.gyro_error, cfg.compensation.accel_error)
+    except (DataError, NavError) as err:
+        log.error("%s", err)
+        return 2
+    header = [
+        "Inertial sensor compensation (insgps_ros/nav/imu/compensation.py), ROS 2 params-file format.",
+        f"Temperature polynomials fitted by: insgps imu-calibrate --imu {args.imu} --lat-deg {args.lat_deg}",
+        f"  --height-m {args.height_m} --roll-deg {args.roll_deg} --pitch-deg {args.pitch_deg} "
+        f"--heading-deg {args.heading_deg} --degree {args.degree} --config {args.config}",
+        f"{result.samples} samples at 64 Hz, temperature {result.temp_range_C[0]:.2f}.."
+        f"{result.temp_range_C[1]:.2f} °C; fit residual rms gyro "
+        + ", ".join(f"{r / d2r * 3600:.1f}" for r in result.gyro_residual_rms_radps) + " deg/h, accel "
+        + ", ".join(f"{r / 9.80665e-3:.3f}" for r in result.accel_residual_rms_mps2) + " mg.",
+        "Keys: lowpass_* and average_samples (§3.2.1; cut-off chosen in compensation.py's docstring);",
+        "gyro_drift_poly_<axis>_dps / accel_bias_poly_<axis>_mg: coefficients of (T - temp_ref_C)^k,",
+        "k = 0.., in deg/s (mg) per °C^k; *_scale_error_percent and *_misalignment_deg (theta_xy, theta_xz,",
+        "theta_yx, theta_yz, theta_zx, theta_zy) of eqs. 3.4/3.5, from a lab calibration;",
+        "sample_time_tolerance_us: a sample further than this from the 640 Hz grid is a gap.",
+    ]
+    text = imu_params.compensation_yaml(result.compensation, cfg.design, header, cfg.tolerance_ns / 1000.0)
+    args.out.write_text(text)
+    print(f"insgps imu-calibrate: {result.samples} samples, {result.temp_range_C[0]:.2f}.."
+          f"{result.temp_range_C[1]:.2f} °C -> {args.out}")
+    return 0
