@@ -297,8 +297,12 @@ def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config
         raise NavError(f"epoch {epoch.gps_ns}: {len(base_paths)} GPS satellites with ephemeris and "
                        f"pseudorange ({dict(skipped)}), SPP needs 4")
 
+    start = [initial]
+
     def solve(excluded: frozenset[int]) -> tuple[SppSolution, float, int]:
-        sol = _spp_once(epoch, base_paths, pseudoranges, excluded, config, iono, initial)
+        sol = _spp_once(epoch, base_paths, pseudoranges, excluded, config, iono, start[0])
+        if not excluded:
+            start[0] = sol.pos_e      # exclusion trials start from the full solution
         return sol, sol.test_statistic, sol.dof
 
     sol, report = _with_fde(solve, sorted(base_paths), config.false_alarm_probability,
