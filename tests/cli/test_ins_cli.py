@@ -49,7 +49,8 @@ def test_free_inertial_from_a_mid_file_epoch_matches_truth(ideal_run: Path,
     assert np.abs(vel - truth.vel_l).max() < 1e-3
     dcm = att.dcm_l_b_from_euler(sol.values["roll_deg"] * d2r, sol.values["pitch_deg"] * d2r,
                                  att.yaw_from_heading(sol.values["heading_deg"] * d2r))
-    dcm_true = att.dcm_l_b_from_euler(truth.roll_rad, truth.pitch_rad, att.yaw_from_heading(truth.heading_rad))
+    yaw_true = att.yaw_from_heading(truth.heading_rad)
+    dcm_true = att.dcm_l_b_from_euler(truth.roll_rad, truth.pitch_rad, yaw_true)
     assert np.degrees(att.rotation_angle_between(dcm, dcm_true).max()) < 1e-3
     # 64 Hz, stamped at interval ends (delay-corrected), first stamp just after the start epoch.
     assert np.all(np.diff(sol.gps_ns) - 15_625_000 <= 1_000)
