@@ -11,7 +11,29 @@ import argparse
 import importlib
 import logging
 import pkgutil
+import re
 import sys
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+# a value that starts with '-' but is a number or a comma-separated list of numbers
+_NEGATIVE_VALUE = re.compile(rf"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?:,{_NUMBER})*$")
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """``--opt -1.5,-2,3`` -> ``--opt=-1.5,-2,3``.
+
+    argparse reads a token that starts with '-' and is not a plain negative number as an option, so
+    ECEF coordinate lists such as ``--master-position -1640159.96,-3667731.32,4938383.89`` would be
+    refused. Joining them into the ``=`` form, which argparse always accepts, fixes that for every
+    subcommand without touching argparse internals.
+    """
+    out: list[str] = []
+    for token in argv:
+        if (out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_VALUE.match(token)):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
@@ -32,9 +54,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
 
 def main(argv: list[str] | None = None) -> int:
     parser, modules = build_parser()
-    # argparse reads "-1640159.96,..." as an option; "--opt=-1.0" and "--opt -1.0,..." both work
-    # because values that look like negative numbers are accepted by the option parser below.
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     module = modules[args.command]

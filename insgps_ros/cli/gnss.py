@@ -11,9 +11,9 @@ header (or the station position its log reports); a header position is only as g
 wrote it, which the DGPS result inherits. Mode defaults to dgps with a master, spp without.
 
 ECEF coordinates are often negative: ``--master-position -1640159.96,-3667731.32,4938383.89``
-works as well as ``--master-position=-1640159.96,...``. argparse takes a token that starts with
-'-' and is not a plain negative number for an option; this subcommand's parser is told that
-comma-separated numbers are values (its negative-number pattern is widened).
+works as well as ``--master-position=-1640159.96,...``: the command-line root joins an option and
+a following negative number list into the ``=`` form before argparse sees them
+(:func:`insgps_ros.cli.join_negative_values`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import re
 import sys
 from pathlib import Path
 
@@ -30,11 +29,6 @@ import numpy as np
 NAME = "gnss"
 HELP = "GNSS-only solution (single point or DGPS with DD-Doppler velocity) to a trajectory CSV"
 log = logging.getLogger("insgps.gnss")
-
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-# argparse's own pattern plus comma-separated number lists such as -1640159.96,-3667731.32,4938383.89
-_NEGATIVE_VALUE = re.compile(rf"^-\d+$|^-\d*\.\d+$|^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?:,{_NUMBER})+$")
-
 
 def ecef_triplet(text: str) -> tuple[float, float, float]:
     """'X,Y,Z' in metres -> floats (argparse type)."""
@@ -52,7 +46,6 @@ def ecef_triplet(text: str) -> tuple[float, float, float]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser._negative_number_matcher = _NEGATIVE_VALUE  # type: ignore[attr-defined]  # see docstring
     parser.add_argument("--remote", required=True, type=Path, help="remote (vehicle) observations")
     parser.add_argument("--nav", required=True, type=Path, help="broadcast navigation (GPS ephemerides)")
     parser.add_argument("--master", type=Path, help="master (base) observations, for DGPS")
