@@ -42,10 +42,14 @@ motionpak_sim:
     gyro_noise_dps_per_rthz: [0.0075, 0.0075, 0.0075]  # from §2.3: static std 0.19-0.34 deg/s at 640 Hz incl. the fork
                                                        # lines; below the Table 2.2 bound 0.03 deg/s/sqrt(Hz)
     accel_noise_ug_per_rthz: [60.0, 60.0, 60.0]        # from §2.3: static std 1-2 mg at 640 Hz
-    gyro_bias_rw_dps_per_rts: [0.0005, 0.0005, 0.0005] # Table 2.2 bias short term < 0.005 deg/s over 100 s
-    accel_bias_rw_mg_per_rts: [0.01, 0.01, 0.01]       # assumed
-    gyro_turn_on_sigma_dph: [10.0, 10.0, 10.0]         # run-to-run residual: §3.2.3, 10 deg/h after compensation
-    accel_turn_on_sigma_mg: [1.0, 1.0, 1.0]            # run-to-run residual: §3.2.3, 1 mg after compensation
+    # What calibration cannot remove: together sqrt(7^2 + 7^2) = 10 deg/h and 1 mg, the accuracy after
+    # compensation of §3.2.3. The Gauss-Markov part changes by ~5 deg/h (0.0015 deg/s) over 100 s,
+    # inside the "bias short term < 0.005 deg/s over 100 s" of Table 2.2.
+    gyro_bias_gm_sigma_dph: [7.0, 7.0, 7.0]            # bias instability sigma (split with the next: assumed)
+    accel_bias_gm_sigma_mg: [0.7, 0.7, 0.7]
+    bias_gm_time_constant_s: 300.0                     # assumed
+    gyro_turn_on_sigma_dph: [7.0, 7.0, 7.0]            # run-to-run bias, 1 sigma
+    accel_turn_on_sigma_mg: [0.7, 0.7, 0.7]
     fork_amplitude_dps: [0.4, 0.2, 0.3]                # §2.3, peaks of figure 2.4
     fork_frequency_hz: [259.0, 261.0, 262.5]           # "about 260 Hz" (§2.3); split per gyro assumed
     # Internal temperature: T = ambient + rise (1 - exp(-t / time_constant)), t since power-on (fig. 2.6)

@@ -133,3 +133,28 @@ def test_bad_model_values_refused() -> None:
         mp.MotionPakModel(fork_frequency_hz=np.array([400.0, 260.0, 260.0]))
     with pytest.raises(NavError, match="gyro_scale_error must be 3 finite numbers"):
         mp.MotionPakModel(gyro_scale_error=np.zeros(2))
+
+
+def test_bias_instability_is_a_bounded_gauss_markov_process() -> None:
+    sigma = 7.0 / 3600 * D2R
+    model = mp.MotionPakModel(gyro_bias_gm_sigma_radps=np.full(3, sigma), bias_gm_time_constant_s=30.0,
+                              sample_rate_hz=10.0, fork_frequency_hz=np.full(3, 4.0), seed=12)
+    sim = mp.MotionPakSimulator(model, cp.ChannelCalibration(np.ones(7), np.zeros(7)))
+    n = 300_000  # 30 000 s = 1000 time constants
+    ns = np.arange(n, dtype=np.int64) * 100_000_000
+    out = np.concatenate([sim.sample_units(ns[i:i + 50_000], np.zeros((50_000, 3)), np.zeros((50_000, 3)))
+                          for i in range(0, n, 50_000)])[:, :3]
+    assert out.std(axis=0) / sigma == pytest.approx(np.ones(3), rel=0.1)
+    x = out - out.mean(axis=0)
+    lag = 300  # one time constant at 10 Hz
+    rho = (x[:-lag] * x[lag:]).mean(axis=0) / x.var(axis=0)
+    assert rho == pytest.approx(np.full(3, np.exp(-1.0)), abs=0.12)
+
+
+def test_shipped_bias_instability_inside_table_2_2_short_term() -> None:
+    """Change over 100 s of the shipped process: sigma sqrt(2 (1 - exp(-100/tau))) < 0.005 deg/s."""
+    m = imu_params.load_motionpak_model()
+    change = m.gyro_bias_gm_sigma_radps * np.sqrt(2 * (1 - np.exp(-100.0 / m.bias_gm_time_constant_s)))
+    assert np.all(change / D2R < 0.005)
+    total = np.hypot(m.gyro_bias_gm_sigma_radps, m.gyro_turn_on_sigma_radps) / D2R * 3600
+    np.testing.assert_allclose(total, 9.9, atol=0.1)  # §3.2.3: 10 deg/h after compensation

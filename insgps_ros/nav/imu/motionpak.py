@@ -2,17 +2,19 @@
 
 For each gyro i (body axes, rad/s) and accelerometer i (m/s^2), at the 640 Hz sample times:
 
-    omega~ = (I + E_g)(1 + k_g dT) omega + d(T) + d_rw(t) + d_on + G f + w_g + fork lines
-    f~     = (I + E_a)(1 + k_a dT) f + b(T) + b_rw(t) + b_on + w_a
+    omega~ = (I + E_g)(1 + k_g dT) omega + d(T) + d_gm(t) + d_on + G f + w_g + fork lines
+    f~     = (I + E_a)(1 + k_a dT) f + b(T) + b_gm(t) + b_on + w_a
 
 - E_g, E_a: scale-factor errors and misalignments of eqs. 3.5, 3.4 (constant).
 - k dT: scale-factor temperature coefficient, dT = T - temp_ref_C (Table 2.2 bounds).
 - d(T), b(T): gyro drift and accelerometer bias as polynomials of the internal temperature T
   (figs. 2.7, 2.8; what the compensation's polynomials remove).
 - T(t) = ambient + rise (1 - exp(-t / tau)), t since power-on: the warm-up of fig. 2.6.
-- d_rw, b_rw: bias random walk ("bias short term" of Table 2.2); d_on, b_on: a run-to-run bias
-  drawn at power-on that no calibration removes (sized by the post-compensation accuracy of
-  §3.2.3: 10 deg/h and 1 mg).
+- d_gm, b_gm: bias instability, a first-order Gauss-Markov process (sigma, time constant; its
+  change over 100 s stays below the "bias short term" bound of Table 2.2, and unlike a random
+  walk it stays bounded, as "bias long term" implies); d_on, b_on: a run-to-run bias drawn at
+  power-on that no calibration removes. Together they are sized by the post-compensation
+  accuracy of §3.2.3: 10 deg/h and 1 mg.
 - G f: gyro g-sensitivity, diagonal (Table 2.2 bound).
 - w: white noise with density N (unit/sqrt(Hz)), sampled as sigma = N sqrt(fs) (the inertial
   "random walk" convention: the integrated error grows as N sqrt(t)).
@@ -35,6 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy import signal
 
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gpstime import NS_PER_S
@@ -98,8 +101,9 @@ class MotionPakModel:
     gyro_g_sensitivity_radps_per_mps2: FloatArray = field(default_factory=lambda: np.zeros(3))
     gyro_noise_radps_per_rthz: FloatArray = field(default_factory=lambda: np.zeros(3))
     accel_noise_mps2_per_rthz: FloatArray = field(default_factory=lambda: np.zeros(3))
-    gyro_bias_rw_radps_per_rts: FloatArray = field(default_factory=lambda: np.zeros(3))
-    accel_bias_rw_mps2_per_rts: FloatArray = field(default_factory=lambda: np.zeros(3))
+    gyro_bias_gm_sigma_radps: FloatArray = field(default_factory=lambda: np.zeros(3))
+    accel_bias_gm_sigma_mps2: FloatArray = field(default_factory=lambda: np.zeros(3))
+    bias_gm_time_constant_s: float = 300.0
     gyro_turn_on_sigma_radps: FloatArray = field(default_factory=lambda: np.zeros(3))
     accel_turn_on_sigma_mps2: FloatArray = field(default_factory=lambda: np.zeros(3))
     fork_amplitude_radps: FloatArray = field(default_factory=lambda: np.zeros(3))
@@ -116,7 +120,7 @@ class MotionPakModel:
         threes = ("gyro_scale_error", "accel_scale_error", "gyro_scale_tc_per_C", "accel_scale_tc_per_C",
                   "gyro_g_sensitivity_radps_per_mps2", "gyro_noise_radps_per_rthz",
                   "accel_noise_mps2_per_rthz",
-                  "gyro_bias_rw_radps_per_rts", "accel_bias_rw_mps2_per_rts", "gyro_turn_on_sigma_radps",
+                  "gyro_bias_gm_sigma_radps", "accel_bias_gm_sigma_mps2", "gyro_turn_on_sigma_radps",
                   "accel_turn_on_sigma_mps2", "fork_amplitude_radps", "fork_frequency_hz")
         for name in (*sixes, *threes):
             object.__setattr__(self, name, _vec(getattr(self, name), 6 if name in sixes else 3, name))
@@ -125,8 +129,9 @@ class MotionPakModel:
             if p.shape[0] != 3 or not np.all(np.isfinite(p)):
                 raise NavError(f"MotionPak model: {name} must have 3 rows, got shape {p.shape}")
             object.__setattr__(self, name, p)
-        if self.temp_time_constant_s <= 0.0:
-            raise NavError(f"MotionPak model: temp_time_constant_s {self.temp_time_constant_s} must be > 0")
+        if self.temp_time_constant_s <= 0.0 or self.bias_gm_time_constant_s <= 0.0:
+            raise NavError(f"MotionPak model: time constants {self.temp_time_constant_s}, "
+                           f"{self.bias_gm_time_constant_s} s must be > 0")
         if np.any(self.fork_frequency_hz >= self.sample_rate_hz / 2):
             raise NavError(f"MotionPak model: fork_frequency_hz {self.fork_frequency_hz.tolist()} must be "
                            f"below the Nyquist frequency {self.sample_rate_hz / 2} Hz")
@@ -159,8 +164,9 @@ class MotionPakSimulator:
         self.gyro_turn_on = self._rng_on.standard_normal(3) * model.gyro_turn_on_sigma_radps
         self.accel_turn_on = self._rng_on.standard_normal(3) * model.accel_turn_on_sigma_mps2
         self._fork_phase = self._rng_fork.uniform(0.0, 2.0 * np.pi, 3)
-        self._gyro_rw = np.zeros(3)
-        self._accel_rw = np.zeros(3)
+        # Gauss-Markov states start in their stationary distribution.
+        self._gyro_gm = self._rng_grw.standard_normal(3) * model.gyro_bias_gm_sigma_radps
+        self._accel_gm = self._rng_arw.standard_normal(3) * model.accel_bias_gm_sigma_mps2
         self._last_ns: int | None = None
         self.clipped = 0
         self._m_g = np.eye(3) + error_matrix(model.gyro_scale_error, model.gyro_misalignment_rad)
@@ -174,11 +180,16 @@ class MotionPakSimulator:
                                                                            / m.temp_time_constant_s))
         return out
 
-    def _random_walk(self, state: FloatArray, rng: np.random.Generator, coef: FloatArray, dt: FloatArray
-                     ) -> tuple[FloatArray, FloatArray]:
-        steps = rng.standard_normal((len(dt), 3)) * coef * np.sqrt(dt)[:, None]
-        walk = state + np.cumsum(steps, axis=0)
-        return walk, walk[-1].copy()
+    def _gauss_markov(self, state: FloatArray, rng: np.random.Generator, sigma: FloatArray, dt: FloatArray
+                      ) -> tuple[FloatArray, FloatArray]:
+        """x_k = a x_{k-1} + sigma sqrt(1 - a^2) w_k, a = exp(-dt/tau), as a carried-state IIR filter."""
+        w = rng.standard_normal((len(dt), 3))
+        if not np.any(sigma):
+            return np.zeros((len(dt), 3)), state
+        a = float(np.exp(-float(np.median(dt)) / self.model.bias_gm_time_constant_s))
+        drive = w * sigma * np.sqrt(1.0 - a * a)
+        out, _ = signal.lfilter([1.0], [1.0, -a], drive, axis=0, zi=(a * state)[None, :])
+        return np.asarray(out, dtype=np.float64), np.asarray(out[-1], dtype=np.float64).copy()
 
     def sample_units(self, gps_ns: IntArray, omega_ib_b: FloatArray, f_b: FloatArray) -> FloatArray:
         """Sensor outputs in engineering units (rad/s, m/s^2, °C), (n, 7), errors included."""
@@ -198,10 +209,10 @@ class MotionPakSimulator:
         f = np.asarray(f_b, dtype=np.float64)
         gyro = (omega @ self._m_g.T) * (1.0 + d_temp[:, None] * m.gyro_scale_tc_per_C)
         accel = (f @ self._m_a.T) * (1.0 + d_temp[:, None] * m.accel_scale_tc_per_C)
-        gyro_rw, self._gyro_rw = self._random_walk(self._gyro_rw, self._rng_grw,
-                                                   m.gyro_bias_rw_radps_per_rts, dt)
-        accel_rw, self._accel_rw = self._random_walk(self._accel_rw, self._rng_arw,
-                                                     m.accel_bias_rw_mps2_per_rts, dt)
+        gyro_rw, self._gyro_gm = self._gauss_markov(self._gyro_gm, self._rng_grw,
+                                                    m.gyro_bias_gm_sigma_radps, dt)
+        accel_rw, self._accel_gm = self._gauss_markov(self._accel_gm, self._rng_arw,
+                                                      m.accel_bias_gm_sigma_mps2, dt)
         sqrt_fs = np.sqrt(m.sample_rate_hz)
         t_on = (ns - self.power_on_gps_ns) / NS_PER_S
         fork = m.fork_amplitude_radps * np.sin(2.0 * np.pi * m.fork_frequency_hz * t_on[:, None]
