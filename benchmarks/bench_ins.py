@@ -26,6 +26,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import time
 
 import numpy as np
+from scipy import signal
 
 from insgps_ros.io import imu_params
 from insgps_ros.nav import attitude as att
@@ -169,7 +170,11 @@ def bench_filter() -> dict[str, float]:
     out: dict[str, float] = {
         "lowpass_cutoff_hz": design.cutoff_hz, "lowpass_order": design.order,
         "group_delay_dc_ms": round(design.delay_ns / 1e6, 4),
-        "droop_5hz_db": round(cp.attenuation_db(design, 5.0), 5),
+        "butterworth_droop_5hz_db": round(float(-20 * np.log10(np.abs(
+            signal.sosfreqz(design.sos, worN=[5.0], fs=design.sample_rate_hz)[1][0]))), 5),
+        "butterworth_group_delay_5hz_extra_ms": round(float(signal.group_delay(
+            signal.sos2tf(design.sos), w=[5.0], fs=design.sample_rate_hz)[1][0]) * 1e3 / design.sample_rate_hz
+            - design.delay_ns / 1e6, 3),
         "attenuation_32hz_db": round(cp.attenuation_db(design, 32.0), 2),
     }
     for f in (259.0, 260.0, 261.0, 262.5):
