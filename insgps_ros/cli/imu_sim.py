@@ -29,8 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--units", choices=("volts", "engineering"), default="volts")
     parser.add_argument("--ideal", action="store_true", help="no sensor errors at all")
     parser.add_argument("--seed", type=int, default=None, help="override the model's seed")
-    parser.add_argument("--power-on-minutes", type=float, default=0.0, help="time since power-on at the start")
-    parser.add_argument("--config", type=Path, default=None, help="sensor model (default config/motionpak.yaml)")
+    parser.add_argument("--power-on-minutes", type=float, default=0.0,
+                        help="time since power-on at the start")
+    parser.add_argument("--config", type=Path, default=None,
+                        help="sensor model (default config/motionpak.yaml)")
     parser.add_argument("--truth-rate-hz", type=float, default=64.0)
     parser.add_argument("--start-week", type=int, default=2300)
     parser.add_argument("--start-tow", type=float, default=345_600.0)
@@ -59,16 +61,19 @@ def run(args: argparse.Namespace) -> int:
         else:
             traj = tr.static_trajectory(args.minutes * 60.0, start_gps_ns=start_ns)
         overrides = {} if args.seed is None else {"seed": args.seed}
-        model = mp.MotionPakModel.ideal() if args.ideal else imu_params.load_motionpak_model(args.config, overrides)
+        if args.ideal:
+            model = mp.MotionPakModel.ideal()
+        else:
+            model = imu_params.load_motionpak_model(args.config, overrides)
         channels, daq = imu_params.load_channels(args.config)
         power_on = start_ns - round(args.power_on_minutes * 60.0 * NS_PER_S)
         sim = mp.MotionPakSimulator(model, channels, None if args.ideal else daq, power_on)
         volts = args.units == "volts"
         n_imu = 0
         with open(args.imu, "w") as fh:
-            writer = ImuCsvWriter(fh, args.units, [f"insgps imu-sim --scenario {args.scenario} "
-                                                   f"--minutes {args.minutes} {'--ideal ' if args.ideal else ''}"
-                                                   f"seed {model.seed}"])
+            made_by = (f"insgps imu-sim --scenario {args.scenario} --minutes {args.minutes} "
+                       f"{'--ideal ' if args.ideal else ''}seed {model.seed}")
+            writer = ImuCsvWriter(fh, args.units, [made_by])
             for ns, samples in mp.simulate(traj, sim, volts=volts):
                 writer.write(ns, samples)
                 n_imu += len(ns)
