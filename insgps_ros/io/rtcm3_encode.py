@@ -120,8 +120,9 @@ def encode_1019(eph: GpsEphemeris) -> bytes:
 
 
 # MSM fine-field resolutions (ms for ranges, m/s for rates) and invalid markers, by MSM type
-_FINE = {4: ("DF400", 15, -24, "DF401", 22, -29), 5: ("DF400", 15, -24, "DF401", 22, -29),
-         6: ("DF405", 20, -29, "DF406", 24, -31), 7: ("DF405", 20, -29, "DF406", 24, -31)}
+# (code bits, code resolution 2^x ms, phase bits, phase resolution): DF400/DF401 (MSM4/5),
+# DF405/DF406 (MSM6/7)
+_FINE = {4: (15, -24, 22, -29), 5: (15, -24, 22, -29), 6: (20, -29, 24, -31), 7: (20, -29, 24, -31)}
 _LOCK_TABLE_DF407 = [msm_lock_time_s(i, True) for i in range(705)]
 
 
@@ -158,7 +159,7 @@ class MsmEncoder:
         signals = sorted({o.signal for o in gps}, key=lambda s: GPS_MSM_SIGNAL_IDS[s])
         cells = {(o.prn, o.signal): o for o in gps}
         kind = self.msm
-        code_name, code_bits, code_exp, phase_name, phase_bits, phase_exp = _FINE[kind]
+        code_bits, code_exp, phase_bits, phase_exp = _FINE[kind]
         extended = kind in (6, 7)
         with_rate = kind in (5, 7)
         _, tow = to_week_tow(epoch.gps_ns)

@@ -228,9 +228,11 @@ def test_pyrtcm_reads_what_we_encode(simulated: tuple[SimulationResult, list[Gps
     msg = RTCMReader.parse(rtcm3_encode.MsmEncoder(7, 42).encode(epoch))
     assert (msg.identity, msg.DF003, msg.NSat, msg.NCell) == ("1077", 42, len(epoch.observations),
                                                                len(epoch.observations))
-    assert msg.DF004 == round((epoch.gps_ns % (604_800 * NS_PER_S)) / 1e6)
+    tow_ms = round((epoch.gps_ns % (604_800 * NS_PER_S)) / 1e6)
+    assert tow_ms == msg.DF004
     station = RTCMReader.parse(rtcm3_encode.encode_1005(42, result.master_pos_e))
-    assert (station.DF025, station.DF026, station.DF027) == pytest.approx(tuple(result.master_pos_e), abs=1e-4)
+    expected = pytest.approx(tuple(result.master_pos_e), abs=1e-4)
+    assert expected == (station.DF025, station.DF026, station.DF027)
 
 
 def test_lock_indicator_inverts_the_tables() -> None:
