@@ -1,5 +1,6 @@
 # Receiver streams: framing limits, serial ports, NTRIP, simulated receivers (ROS 2 params-file format).
-# Units are in the key names; loaders: insgps_ros/io/receiver_config.py, insgps_ros/io/ntrip.py.
+# Units are in the key names; loaders: insgps_ros/io/sources.py (receiver_stream, gps_parser),
+# insgps_ros/io/ntrip.py (ntrip_client), insgps_ros/io/receiver_sim.py (receiver_sim).
 
 receiver_stream:
   ros__parameters:
@@ -11,6 +12,7 @@ receiver_stream:
     read_chunk_bytes: 4096
     # GPS - UTC until the receiver reports it (RXM-RAWX leapS)
     leap_seconds: 18
+    connect_timeout_s: 10.0     # tcp: sources
 
 gps_parser:
   ros__parameters:
