@@ -39,7 +39,6 @@ log = logging.getLogger(__name__)
 
 NODE = "receiver_sim"
 SIM_SPECS = (
-    ParamSpec("rate_hz", float, 1.0, "measurement rate of the simulated receivers (Hz)", 0.01, 100.0),
     ParamSpec("realtime_factor", float, 1.0, "1 = real-time pace; larger = faster", 1e-3),
     ParamSpec("msm_type", int, 7, "RTCM MSM type of the base observations", choices=(4, 5, 6, 7)),
     ParamSpec("station_id", int, 1, "RTCM reference station id", 0, 4095),
@@ -56,12 +55,19 @@ SIM_SPECS = (
               "without a heading source, heading = course over ground above this speed (m/s)", 0.0),
     ParamSpec("seed", int, 5, "random seed of the heading noise"),
     ParamSpec("tcp_host", str, "127.0.0.1", "address the TCP streamer listens on"),
+    ParamSpec("base_position_deg_deg_m", list, [35.1347, 136.9776, 105.0],
+              "insgps receiver-sim: base antenna [lat deg, lon deg, ellipsoidal height m]", length=3),
+    ParamSpec("vehicle_offset_enu_m", list, [300.0, 400.0, 15.0],
+              "insgps receiver-sim: vehicle start relative to the base, East North Up (m)", length=3),
+    ParamSpec("vehicle_velocity_enu_mps", list, [8.0, -3.0, 0.2],
+              "insgps receiver-sim: constant vehicle velocity, East North Up (m/s)", length=3),
 )
 
 
 @dataclass(frozen=True)
 class SimReceiverConfig:
-    rate_hz: float = 1.0
+    """Epoch rate and errors of the observables: config/gnss.yaml ``gnss_simulation``."""
+
     realtime_factor: float = 1.0
     msm_type: int = 7
     station_id: int = 1
@@ -75,12 +81,17 @@ class SimReceiverConfig:
     relposned_min_speed_mps: float = 0.5
     seed: int = 5
     tcp_host: str = "127.0.0.1"
+    base_position_deg_deg_m: tuple[float, float, float] = (35.1347, 136.9776, 105.0)
+    vehicle_offset_enu_m: tuple[float, float, float] = (300.0, 400.0, 15.0)
+    vehicle_velocity_enu_mps: tuple[float, float, float] = (8.0, -3.0, 0.2)
 
 
 def load_sim_receiver_config(path: Path | None = None,
                              overrides: dict[str, Any] | None = None) -> SimReceiverConfig:
-    return SimReceiverConfig(**load_params(path or default_config("receivers.yaml"), NODE, SIM_SPECS,
-                                           overrides))
+    params = load_params(path or default_config("receivers.yaml"), NODE, SIM_SPECS, overrides)
+    for key in ("base_position_deg_deg_m", "vehicle_offset_enu_m", "vehicle_velocity_enu_mps"):
+        params[key] = tuple(params[key])
+    return SimReceiverConfig(**params)
 
 
 @dataclass(frozen=True, slots=True)

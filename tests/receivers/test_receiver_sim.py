@@ -247,4 +247,24 @@ def test_lock_indicator_inverts_the_tables() -> None:
 
 def test_config_section_loads() -> None:
     cfg = load_sim_receiver_config()
-    assert cfg.msm_type in (4, 5, 6, 7) and cfg.rate_hz > 0
+    assert cfg.msm_type in (4, 5, 6, 7) and cfg.realtime_factor > 0 and len(cfg.base_position_deg_deg_m) == 3
+
+
+def test_receiver_sim_cli_writes_logs_that_decode(tmp_path: Path) -> None:
+    if not STATIC_PAIR.is_dir():
+        pytest.skip(f"{STATIC_PAIR} is absent")
+    from insgps_ros.cli import main
+    from insgps_ros.io import receiver_logs
+
+    vehicle, base = tmp_path / "vehicle.ubx", tmp_path / "base.rtcm3"
+    assert main(["receiver-sim", "--nav", str(STATIC_PAIR / "base.nav"), "--seconds", "12",
+                 "--vehicle-file", str(vehicle), "--base-file", str(base)]) == 0
+    remote = list(receiver_logs.observation_epochs(vehicle, ReceiverRole.REMOTE))
+    master = list(receiver_logs.observation_epochs(base, ReceiverRole.MASTER))
+    assert len(remote) == len(master) == 12
+    assert len(receiver_logs.gps_ephemerides(vehicle)) == len(receiver_logs.gps_ephemerides(base)) >= 6
+    lat, lon, h = load_sim_receiver_config().base_position_deg_deg_m
+    station = receiver_logs.station_position(base)
+    assert station is not None
+    assert np.linalg.norm(station - earth.geodetic_to_ecef(math.radians(lat), math.radians(lon), h)) < 1e-3
+    assert main(["receiver-sim", "--nav", str(STATIC_PAIR / "base.nav")]) == 2      # no output asked
