@@ -85,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
         info = ObsHeaderInfo(
             marker_name=args.marker or args.log.stem, marker_type=args.marker_type,
             receiver_type=args.receiver_type, antenna_type=args.antenna_type,
-            approx_position_e_m=tuple(float(v) for v in approx) if approx is not None else (0.0, 0.0, 0.0),
+            approx_position_e_m=((float(approx[0]), float(approx[1]), float(approx[2])) if approx is not None
+                                 else (0.0, 0.0, 0.0)),
             leap_seconds=decoder.ubx.leap_seconds,
             comments=(f"converted from {args.log.name} by insgps convert",))
         if args.rinex_obs is not None:

@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
         log.error("%s", err)
         return 1
     live = not spec.startswith("file:")
+    reference: int | None
     if live:
         reference = from_unix_ns(time.time_ns(), stream_cfg.leap_seconds)
     else:

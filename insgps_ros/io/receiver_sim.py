@@ -32,7 +32,7 @@ import numpy as np
 
 from insgps_ros.io import rtcm3_encode, ubx_encode
 from insgps_ros.io.config import ParamSpec, default_config, load_params
-from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris, ObservationEpoch
 from insgps_ros.nav.gpstime import NS_PER_S
 
 log = logging.getLogger(__name__)
@@ -165,7 +165,7 @@ def _course(pos_e: Any, vel_e: Any, min_speed_mps: float) -> tuple[float, float]
     return math.atan2(east, north) % (2 * math.pi), math.atan2(up, speed)
 
 
-def base_stream(epochs: Sequence[ObservationEpoch], station_pos_e: Sequence[float],
+def base_stream(epochs: Sequence[ObservationEpoch], station_pos_e: Sequence[float] | FloatArray,
                 ephemerides: Sequence[GpsEphemeris], cfg: SimReceiverConfig) -> list[Timed]:
     """RTCM 3 of the base station: MSM per epoch, 1005 and 1019 at their intervals."""
     latency = _latency_ns(cfg)

@@ -188,8 +188,8 @@ def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
             codes = types[GnssSystem.from_rinex_letter(sat[0])]
             fields = []
             for code in codes:
-                obs = by_sat[sat].get(code[1:])
-                value = _value(obs, code[0]) if obs is not None else math.nan
+                cell = by_sat[sat].get(code[1:])
+                value = _value(cell, code[0]) if cell is not None else math.nan
                 if not math.isfinite(value):
                     fields.append(" " * 16)
                     continue
@@ -198,9 +198,10 @@ def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
                     fields.append(" " * 16)
                     continue
                 lli = 0
+                assert cell is not None             # value is finite only for a present cell
                 if code[0] == "L":
-                    lli = (1 if obs.cycle_slip else 0) | (0 if obs.half_cycle_resolved else 2)
-                fields.append(f"{value:14.3f}{lli if lli else ' '}{ssi_from_cn0(obs.cn0_dbhz) or ' '}")
+                    lli = (1 if cell.cycle_slip else 0) | (0 if cell.half_cycle_resolved else 2)
+                fields.append(f"{value:14.3f}{lli if lli else ' '}{ssi_from_cn0(cell.cn0_dbhz) or ' '}")
                 report.observations += 1
             fh.write((sat + "".join(fields)).rstrip() + "\n")
             satellites.add(sat)

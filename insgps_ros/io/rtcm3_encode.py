@@ -21,7 +21,13 @@ from dataclasses import dataclass
 from insgps_ros.io import gps_lnav
 from insgps_ros.io.rtcm3 import RANGE_MS_M, msm_lock_time_s
 from insgps_ros.io.stream import crc24q
-from insgps_ros.nav.gnss.types import SPEED_OF_LIGHT_MPS, GnssSystem, GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gnss.types import (
+    SPEED_OF_LIGHT_MPS,
+    FloatArray,
+    GnssSystem,
+    GpsEphemeris,
+    ObservationEpoch,
+)
 from insgps_ros.nav.gpstime import to_week_tow
 
 # DF395 signal numbers of GPS signals (RTCM 10403.3 Table 3.5-91)
@@ -96,7 +102,7 @@ MSG_1019 = (
 )
 
 
-def encode_1005(station_id: int, position_e_m: Sequence[float], gps: bool = True) -> bytes:
+def encode_1005(station_id: int, position_e_m: Sequence[float] | FloatArray, gps: bool = True) -> bytes:
     x, y, z = (float(v) for v in position_e_m)
     values = {"DF002": 1005, "DF003": station_id, "DF021": 0, "DF022": int(gps), "DF023": 0, "DF024": 0,
               "DF141": 0, "DF025": x / 1e-4, "DF142": 0, "DF001": 0, "DF026": y / 1e-4, "DF364": 0,

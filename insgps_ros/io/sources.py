@@ -15,7 +15,7 @@ import socket
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO, Protocol
+from typing import Any, Protocol
 
 from insgps_ros.io.config import ConfigError, ParamSpec, default_config, load_params
 from insgps_ros.io.errors import DataError
@@ -129,7 +129,7 @@ class _SocketSource:
         except OSError as err:
             raise DataError(f"tcp:{host}:{port}: {err}") from err
         self._sock.settimeout(None)
-        self._file: BinaryIO = self._sock.makefile("rb", buffering=0)   # read(n): what is there
+        self._file: socket.SocketIO = self._sock.makefile("rb", buffering=0)  # read(n): what is there
         self.name = f"tcp:{host}:{port}"
 
     def read(self, n: int) -> bytes:

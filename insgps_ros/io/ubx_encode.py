@@ -14,6 +14,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from pyubx2 import GET, UBXMessage
 
 from insgps_ros.io import gps_lnav
@@ -95,8 +96,8 @@ def nav_pvt(gps_ns: int, pos_e: Sequence[float], vel_e: Sequence[float], num_sv:
             h_acc_m: float = 0.0, v_acc_m: float = 0.0, s_acc_mps: float = 0.0, pdop: float = 0.0,
             leap_seconds: int = DEFAULT_LEAP_SECONDS) -> bytes:
     """A 3-D fix at ``pos_e`` (ECEF m) moving with ``vel_e`` (m/s); hMSL = height (no geoid model)."""
-    lat, lon, height = earth.ecef_to_geodetic(list(pos_e))
-    vel_l = earth.dcm_e_l(lat, lon).T @ list(vel_e)
+    lat, lon, height = earth.ecef_to_geodetic(np.asarray(pos_e, dtype=np.float64))
+    vel_l = earth.dcm_e_l(lat, lon).T @ np.asarray(vel_e, dtype=np.float64)
     _, tow = to_week_tow(gps_ns)
     utc_s, ns = divmod(gps_ns - leap_seconds * NS_PER_S, NS_PER_S)
     utc = dt.datetime.fromtimestamp(GPS_EPOCH_UNIX_S + utc_s, tz=dt.UTC)
