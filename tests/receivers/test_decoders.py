@@ -76,12 +76,9 @@ def code_minus_carrier_steps(epochs: list[ObservationEpoch], system: GnssSystem,
 
 
 # --------------------------------------------------------------------------- UBX, walk_0827
-@pytest.fixture(scope="module")
-def walk(request: pytest.FixtureRequest) -> tuple[list, ReceiverDecoder]:
-    path = Path(__file__).resolve().parents[3] / "shared/data/imu_gnss/walk_0827/gnss_1730.ubx"
-    if not path.is_file():
-        pytest.skip(f"{path} is absent")
-    return all_records(path, role=ReceiverRole.REMOTE, receiver_id="walk")
+@pytest.fixture
+def walk(walk_decoded: tuple[list, ReceiverDecoder]) -> tuple[list, ReceiverDecoder]:
+    return walk_decoded
 
 
 def test_walk_rawx_epochs(walk: tuple[list, ReceiverDecoder]) -> None:

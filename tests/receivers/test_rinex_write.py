@@ -17,11 +17,16 @@ import numpy as np
 import pytest
 
 from insgps_ros.cli import main
-from insgps_ros.io import receiver_logs
 from insgps_ros.io.rinex import read_nav
 from insgps_ros.io.rinex.obs import read_obs
 from insgps_ros.io.rinex_write import ObsHeaderInfo, ssi_from_cn0, write_gps_nav, write_obs
-from insgps_ros.nav.gnss.types import GnssSystem, ObservationEpoch, ReceiverRole, SignalObservation
+from insgps_ros.nav.gnss.types import (
+    GnssSystem,
+    GpsEphemeris,
+    ObservationEpoch,
+    ReceiverRole,
+    SignalObservation,
+)
 
 georinex = pytest.importorskip("georinex")
 
@@ -33,7 +38,8 @@ def _load(path: Path, **kwargs: object):  # type: ignore[no-untyped-def]
 
 
 @pytest.fixture(scope="module")
-def walk_converted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, list[ObservationEpoch]]:
+def walk_converted(tmp_path_factory: pytest.TempPathFactory,
+                   walk_decoded: tuple[list, object]) -> tuple[Path, Path, list[ObservationEpoch]]:
     source = Path(__file__).resolve().parents[3] / "shared/data/imu_gnss/walk_0827/gnss_1730.ubx"
     if not source.is_file():
         pytest.skip(f"{source} is absent")
@@ -41,7 +47,7 @@ def walk_converted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path
     obs, nav = out / "walk.obs", out / "walk.nav"
     assert main(["convert", str(source), "--rinex-obs", str(obs), "--rinex-nav", str(nav),
                  "--marker", "WALK0827", "--marker-type", "HUMAN"]) == 0
-    return obs, nav, list(receiver_logs.observation_epochs(source, ReceiverRole.REMOTE))
+    return obs, nav, [r for r in walk_decoded[0] if isinstance(r, ObservationEpoch)]
 
 
 def test_walk_obs_reads_in_georinex(walk_converted: tuple[Path, Path, list[ObservationEpoch]]) -> None:
@@ -52,18 +58,20 @@ def test_walk_obs_reads_in_georinex(walk_converted: tuple[Path, Path, list[Obser
     # header position: the receiver's first NAV-PVT fix (Boulder, Colorado)
     assert np.linalg.norm(np.array(ds.attrs["position"]) - [-1276965.5, -4717230.8, 4087214.0]) < 50
     compared = 0
+    column = {sv: j for j, sv in enumerate(ds.sv.values)}
+    arrays = {name: ds[name].values for name in ("C1C", "L1C", "D1C", "S1C", "L1Clli")}
     for i, epoch in enumerate(epochs):
         for prn, o in epoch.signals(GnssSystem.GPS, "1C").items():
-            row = ds.sel(sv=f"G{prn:02d}").isel(time=i)
+            j = column[f"G{prn:02d}"]
             for name, value in (("C1C", o.pseudorange_m), ("L1C", o.carrier_phase_cycles),
                                 ("D1C", o.doppler_hz), ("S1C", o.cn0_dbhz)):
-                got = float(row[name])
+                got = float(arrays[name][i, j])
                 if math.isfinite(value):
                     assert got == pytest.approx(value, abs=6e-4), (i, prn, name)
                     compared += 1
                 else:
                     assert math.isnan(got)
-            lli = float(row["L1Clli"])
+            lli = float(arrays["L1Clli"][i, j])
             assert (int(lli) & 1 if math.isfinite(lli) else 0) == int(o.cycle_slip), (i, prn)
     assert compared > 4 * 536 * 4
 
@@ -76,10 +84,10 @@ def test_walk_obs_reads_in_our_reader(walk_converted: tuple[Path, Path, list[Obs
     assert sum(len(e.observations) for e in ours) == sum(len(e.observations) for e in epochs)
 
 
-def test_walk_nav_reads_in_georinex(walk_converted: tuple[Path, Path, list[ObservationEpoch]]) -> None:
+def test_walk_nav_reads_in_georinex(walk_converted: tuple[Path, Path, list[ObservationEpoch]],
+                                    walk_decoded: tuple[list, object]) -> None:
     _, nav_path, _ = walk_converted
-    source = Path(__file__).resolve().parents[3] / "shared/data/imu_gnss/walk_0827/gnss_1730.ubx"
-    ephemerides = {e.prn: e for e in receiver_logs.gps_ephemerides(source)}
+    ephemerides = {e.prn: e for e in walk_decoded[0] if isinstance(e, GpsEphemeris)}
     ds = _load(nav_path)
     assert sorted(ds.sv.values) == ["G10", "G23", "G27", "G32"]
     for prn, eph in ephemerides.items():
