@@ -105,6 +105,11 @@ def msm_lock_time_s(indicator: int, extended: bool) -> float:
     return (value + (indicator - start) * step) / 1000.0
 
 
+def _richness(obs: SignalObservation) -> int:
+    values = (obs.pseudorange_m, obs.carrier_phase_cycles, obs.doppler_hz, obs.cn0_dbhz, obs.lock_time_s)
+    return sum(math.isfinite(v) for v in values)
+
+
 def _invalid(value: float, marker: float) -> bool:
     return abs(value - marker) < 1e-9 * max(1.0, abs(marker))
 
@@ -153,6 +158,8 @@ class RtcmDecoder:
             else:
                 if number in (1009, 1010, 1011, 1012) or (number // 10 == 108):
                     self.skipped["glonass_skipped"] += 1
+                elif number // 10 in MSM_SYSTEMS and 1 <= number % 10 <= 3:
+                    self.skipped["msm1_to_3_not_used"] += 1     # no carrier / Doppler or no code
                 return []
         except (AttributeError, KeyError, TypeError, ValueError, IndexError) as err:
             self.skipped[f"{identity}_unusable"] += 1
@@ -181,12 +188,26 @@ class RtcmDecoder:
             out += self._emit()
         if self._pending is None:
             self._pending = _Pending(gps_ns)
-        self._pending.observations += observations
+        self._merge(self._pending.observations, observations)
         self._pending.more = more
         self._last_time_ns = gps_ns
         if not more:
             out += self._emit()
         return out
+
+    def _merge(self, into: list[SignalObservation], new: list[SignalObservation]) -> None:
+        """Add ``new`` to an epoch; a signal sent twice (e.g. 1004 and 1077) is kept once, the copy
+        with more observables winning (MSM7 over 1004: it adds Doppler and finer resolution)."""
+        index = {(o.system, o.prn, o.signal): i for i, o in enumerate(into)}
+        for obs in new:
+            key = (obs.system, obs.prn, obs.signal)
+            if key not in index:
+                index[key] = len(into)
+                into.append(obs)
+                continue
+            self.skipped["duplicate_signal"] += 1
+            if _richness(obs) > _richness(into[index[key]]):
+                into[index[key]] = obs
 
     def _gps_time(self, tow_ms: int, plus_s: int = 0) -> int:
         """GPS time of a time of week in ms (``plus_s``: GPS minus the message's time scale)."""

@@ -326,3 +326,24 @@ def test_nmea_without_date_waits_instead_of_guessing(tmp_path: Path) -> None:
 def test_every_capture_maps_without_exception(receivers_dir: Path) -> None:
     for path in sorted(p for p in receivers_dir.rglob("*") if p.is_file() and p.stat().st_size < 200_000):
         all_records(path, reference_gps_ns=from_week_tow(2300, 0.0))
+
+
+def test_legacy_and_msm_of_one_epoch_merge_without_duplicates(receivers_dir: Path) -> None:
+    """pyrtcm's sample holds 1001-1004 and 1074-1077 of one epoch: each signal is kept once."""
+    records, decoder = all_records(receivers_dir / "rtcm3" / "pygpsdata-NTRIP-USCL00CHL0.log",
+                                   reference_gps_ns=from_week_tow(2200, 0.0))
+    epochs = [r for r in records if isinstance(r, ObservationEpoch)]
+    for epoch in epochs:
+        keys = [(o.system, o.prn, o.signal) for o in epoch.observations]
+        assert len(keys) == len(set(keys))
+    assert decoder.rtcm.skipped["duplicate_signal"] > 0
+    first = epochs[0]
+    assert {GnssSystem.GPS, GnssSystem.GALILEO, GnssSystem.BEIDOU} <= {o.system for o in first.observations}
+    # the MSM7 copy (with Doppler) won over 1002/1004 for GPS L1 C/A; G31 is only in the 1004
+    l1 = first.signals(GnssSystem.GPS, "1C")
+    assert [p for p, o in l1.items() if not math.isfinite(o.doppler_hz)] == [31] and len(l1) == 11
+    for epoch in epochs:                # carrier and code agree within the +-262 m of DF012
+        for o in epoch.observations:
+            if math.isfinite(o.carrier_phase_cycles):
+                lam = SPEED_OF_LIGHT_MPS / o.frequency_hz
+                assert abs(o.carrier_phase_cycles * lam - o.pseudorange_m) < 300.0
