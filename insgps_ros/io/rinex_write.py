@@ -169,7 +169,11 @@ def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
             if code.startswith("L"):
                 fh.write(_line(f"{system.rinex_letter} {code} {0.0:8.5f}", "SYS / PHASE SHIFT"))
     if GnssSystem.GLONASS in types:
-        fh.write(_line("  0", "GLONASS SLOT / FRQ #"))
+        slots = _glonass_slots(epochs)
+        items = [f" R{prn:02d} {k:2d}" for prn, k in sorted(slots.items())]
+        for start in range(0, max(len(items), 1), 8):
+            head = f"{len(items):3d} " if start == 0 else "    "
+            fh.write(_line(head + "".join(items[start:start + 8]), "GLONASS SLOT / FRQ #"))
         fh.write(_line(" C1C    0.000 C1P    0.000 C2C    0.000 C2P    0.000", "GLONASS COD/PHS/BIS"))
     if info.leap_seconds is not None:
         fh.write(_line(f"{info.leap_seconds:6d}", "LEAP SECONDS"))
@@ -207,6 +211,17 @@ def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
             satellites.add(sat)
         report.epochs += 1
     report.satellites = len(satellites)
+
+
+def _glonass_slots(epochs: list[ObservationEpoch]) -> dict[int, int]:
+    """GLONASS slot -> frequency channel k, from the L1 (1602 + 0.5625 k MHz) carriers seen."""
+    slots: dict[int, int] = {}
+    for epoch in epochs:
+        for obs in epoch.observations:
+            l1 = obs.signal.startswith("1") and math.isfinite(obs.frequency_hz)
+            if obs.system is GnssSystem.GLONASS and l1:
+                slots[obs.prn] = round((obs.frequency_hz - 1602.0e6) / 0.5625e6)
+    return slots
 
 
 def _interval_s(epochs: list[ObservationEpoch]) -> float | None:
