@@ -147,9 +147,9 @@ def test_glonass_slots_in_header(tmp_path: Path) -> None:
         return SignalObservation(GnssSystem.GLONASS, prn, "1C", pseudorange_m=2.1e7,
                                  frequency_hz=1602e6 + k * 0.5625e6)
 
-    epoch = ObservationEpoch(1_400_000_000 * 10**9, [glo(3, 5), glo(7, -4)])
+    epochs = [ObservationEpoch((1_400_000_000 + i) * 10**9, [glo(3, 5), glo(7, -4)]) for i in range(2)]
     path = tmp_path / "glo.obs"
-    write_obs(path, [epoch], ObsHeaderInfo())
+    write_obs(path, epochs, ObsHeaderInfo())
     line = next(x for x in path.read_text().splitlines() if "GLONASS SLOT / FRQ #" in x)
     assert line.startswith("  2  R03  5 R07 -4")
     assert _load(path).sizes["sv"] == 2
