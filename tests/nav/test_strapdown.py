@@ -52,8 +52,8 @@ def test_ten_minute_van_with_exact_increments(van_run: VanRun) -> None:
 
 def test_fast_path_matches_reference(van_run: VanRun) -> None:
     """50 s with the end of the first stop, the acceleration and the first turn: compiled == step()."""
-    if not strapdown_fast.AVAILABLE:
-        pytest.skip("numba not importable: integrate() runs the reference path itself")
+    # numba is a declared dependency: its absence is a broken install, not a reason to skip
+    assert strapdown_fast.AVAILABLE, "numba not importable: integrate() would run the slow reference path"
     truth, omega, f = van_run
     k0, n = 3500, 3200
     start = sd.StrapdownState(truth.gps_ns[k0], truth.pos_e[k0], truth.vel_e[k0], truth.q_e_b[k0],
