@@ -1,7 +1,18 @@
-"""``insgps demo``: the main job on simulated hardware.
+"""``insgps demo``: the main job on simulated hardware, as far as it exists today.
 
-Until the daemon's nodes exist this runs what is real today: two OS processes on a private ROS
-domain, one publishing every insgps_msgs message, the other receiving and checking each one.
+Until the daemon's nodes (timebase, imu_sampler, gps_parser, mechanization, ekf) exist, the demo
+runs the real parts that do, each as its own OS process, and checks what they produce:
+
+1. DDS: one process publishes every insgps_msgs message, another receives and checks each field.
+2. GNSS: simulated receivers write real UBX (vehicle) and RTCM 3 (base) byte streams; ``insgps gnss``
+   decodes them and computes DGPS with DD-Doppler velocity; the result is compared with the
+   simulated receiver's own (true) NAV-PVT position.
+3. INS: ``insgps imu-sim`` simulates the MotionPak's 640 Hz volts along a van trajectory;
+   ``insgps ins`` runs compensation and free-inertial e-frame mechanization from the true initial
+   state and reports its error growth against the truth.
+
+The GNSS step needs a real broadcast navigation file: ``../shared/data/static_pair/base.nav`` or
+``--nav``; without one it is skipped with a message.
 """
 
 from __future__ import annotations
@@ -9,43 +20,125 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 NAME = "demo"
-HELP = "run the system on simulated hardware (today: the DDS round trip of every message)"
+HELP = "run the system on simulated hardware (DDS graph, simulated receivers + DGPS, IMU + INS)"
 log = logging.getLogger("insgps.demo")
+_DEFAULT_NAV = Path(__file__).resolve().parents[3] / "shared" / "data" / "static_pair" / "base.nav"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seconds", type=float, default=30.0, help="give up after this long (s)")
+    parser.add_argument("--seconds", type=float, default=30.0, help="DDS step: give up after this long (s)")
+    parser.add_argument("--gnss-seconds", type=float, default=60.0, help="length of the GNSS simulation (s)")
+    parser.add_argument("--ins-seconds", type=float, default=60.0, help="free-inertial run length (s)")
+    parser.add_argument("--nav", type=Path, default=_DEFAULT_NAV, help="broadcast navigation file")
+    parser.add_argument("--workdir", type=Path, help="keep the files here (default: a temporary folder)")
 
 
-def run(args: argparse.Namespace) -> int:
+def _insgps(*args: str) -> list[str]:
+    return [sys.executable, "-m", "insgps_ros.cli", *args]
+
+
+def _run_step(cmd: list[str], env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    for line in (result.stdout + result.stderr).splitlines():
+        if line.strip():
+            log.info("  | %s", line)
+    if result.returncode != 0:
+        log.error("%s exited with %d", " ".join(cmd[2:]), result.returncode)
+    return result
+
+
+def dds_step(seconds: float) -> bool:
     from insgps_ros.nodes import msgcheck
 
     env = dict(os.environ)
     env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
-    log.info("starting publisher and subscriber processes on ROS_DOMAIN_ID=%s", env["ROS_DOMAIN_ID"])
+    log.info("[1/3] DDS: publisher and subscriber processes on ROS_DOMAIN_ID=%s", env["ROS_DOMAIN_ID"])
     cmd = [sys.executable, "-m", "insgps_ros.nodes.msgcheck"]
-    pub = subprocess.Popen([*cmd, "pub", "--seconds", str(args.seconds + 5)], env=env,
-                           stdout=subprocess.DEVNULL)
+    pub = subprocess.Popen([*cmd, "pub", "--seconds", str(seconds + 5)], env=env, stdout=subprocess.DEVNULL)
     try:
-        sub = subprocess.run([*cmd, "sub", "--seconds", str(args.seconds)], env=env,
-                             capture_output=True, text=True, timeout=args.seconds + 30)
+        sub = subprocess.run([*cmd, "sub", "--seconds", str(seconds)], env=env,
+                             capture_output=True, text=True, timeout=seconds + 30)
     finally:
         pub.terminate()
         pub.wait(timeout=10)
     expected = {n: msgcheck.message_to_dict(m) for n, m in msgcheck.samples().items()}
-    ok = 0
+    received = {}
     for line in sub.stdout.splitlines():
         record = json.loads(line)
-        same = record["msg"] == expected[record["name"]]
-        ok += same
-        log.info("%-22s received over DDS, %s", record["name"], "intact" if same else "DIFFERENT")
-    missing = sorted(set(expected) - {json.loads(s)["name"] for s in sub.stdout.splitlines()})
-    for name in missing:
-        log.error("%s not received within %.0f s", name, args.seconds)
-    log.info("%d of %d custom messages crossed between processes intact", ok, len(expected))
-    return 0 if ok == len(expected) else 1
+        received[record["name"]] = record["msg"]
+    intact = [n for n in expected if received.get(n) == expected[n]]
+    for name in expected:
+        state = "intact" if name in intact else "DIFFERENT" if name in received else "NOT RECEIVED"
+        log.info("  %-22s %s", name, state)
+    log.info("  %d of %d custom messages crossed between processes intact", len(intact), len(expected))
+    return len(intact) == len(expected)
+
+
+def gnss_step(work: Path, nav: Path, seconds: float) -> bool:
+    from insgps_ros.io.receiver_logs import log_records
+    from insgps_ros.io.receiver_types import ReceiverFix
+    from insgps_ros.io.trajectory_csv import read_trajectory
+    from insgps_ros.nav import earth
+
+    if not nav.is_file():
+        log.warning("[2/3] GNSS: skipped, no broadcast navigation file at %s (give --nav)", nav)
+        return True
+    log.info("[2/3] GNSS: simulated UBX vehicle + RTCM 3 base receivers -> insgps gnss (DGPS)")
+    vehicle, base, sol = work / "vehicle.ubx", work / "base.rtcm3", work / "dgps.csv"
+    if _run_step(_insgps("receiver-sim", "--nav", str(nav), "--seconds", str(seconds),
+                         "--vehicle-file", str(vehicle), "--base-file", str(base))).returncode:
+        return False
+    if _run_step(_insgps("gnss", "--remote", str(vehicle), "--master", str(base), "--nav", str(vehicle),
+                         "--out", str(sol))).returncode:
+        return False
+    truth = {r.gps_ns: r for r in log_records(vehicle) if isinstance(r, ReceiverFix)}
+    traj = read_trajectory(sol)
+    horizontal, vertical = [], []
+    for k, t in enumerate(traj.gps_ns):
+        fix = truth.get(int(t))
+        if fix is None:
+            continue
+        ref = earth.geodetic_to_ecef(fix.lat_rad, fix.lon_rad, fix.height_m)
+        pos = earth.geodetic_to_ecef(math.radians(traj.column("lat_deg")[k]),
+                                     math.radians(traj.column("lon_deg")[k]), traj.column("height_m")[k])
+        enu = earth.dcm_e_l(fix.lat_rad, fix.lon_rad).T @ (pos - ref)
+        horizontal.append(math.hypot(enu[0], enu[1]))
+        vertical.append(enu[2])
+    if not horizontal:
+        log.error("  no DGPS epoch matched a simulated NAV-PVT epoch")
+        return False
+    rms_h = math.sqrt(sum(h * h for h in horizontal) / len(horizontal))
+    rms_v = math.sqrt(sum(v * v for v in vertical) / len(vertical))
+    log.info("  DGPS vs the simulated truth over %d epochs: horizontal RMS %.2f m, vertical RMS %.2f m",
+             len(horizontal), rms_h, rms_v)
+    return True
+
+
+def ins_step(work: Path, seconds: float) -> bool:
+    log.info("[3/3] INS: simulated MotionPak volts at 640 Hz -> compensation + free-inertial strapdown")
+    imu, truth, sol = work / "imu.csv", work / "truth.csv", work / "ins.csv"
+    minutes = max(1.0, math.ceil(seconds / 60.0 + 0.5))
+    if _run_step(_insgps("imu-sim", "--scenario", "van", "--minutes", f"{minutes:g}",
+                         "--imu", str(imu), "--truth", str(truth))).returncode:
+        return False
+    return _run_step(_insgps("ins", "--imu", str(imu), "--initial", str(truth), "--seconds", f"{seconds:g}",
+                             "--out", str(sol))).returncode == 0
+
+
+def run(args: argparse.Namespace) -> int:
+    with tempfile.TemporaryDirectory(prefix="insgps-demo-") as tmp:
+        work = args.workdir or Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        results = {"dds": dds_step(args.seconds), "gnss": gnss_step(work, args.nav, args.gnss_seconds),
+                   "ins": ins_step(work, args.ins_seconds)}
+    failed = [name for name, ok in results.items() if not ok]
+    log.info("demo %s%s", "passed" if not failed else "FAILED: ", ", ".join(failed))
+    return 1 if failed else 0
