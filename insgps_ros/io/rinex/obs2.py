@@ -22,7 +22,7 @@ from collections.abc import Iterator
 
 from insgps_ros.io.rinex import timesys
 from insgps_ros.io.rinex.cursor import LineCursor
-from insgps_ros.io.rinex.obs_layout import FIELD_WIDTH, ObsContext, parse_sat_id
+from insgps_ros.io.rinex.obs_layout import FIELD_WIDTH, ObsContext
 from insgps_ros.nav.gnss.types import ObservationEpoch, SignalObservation
 
 _FIELDS_PER_LINE = 5
@@ -175,16 +175,5 @@ def _satellites(cur: LineCursor, ep: _EpochLine, n_lines: int,
                 ctx.stats.skip("file ends inside an epoch record", line_no)
                 return observations or None
             parts.append(line[:width].ljust(width))
-        try:
-            letter, prn = parse_sat_id(sat, default_letter="G")
-        except ValueError as err:
-            ctx.stats.skip("unreadable satellite id", line_no, str(err))
-            continue
-        if not ctx.wanted(letter):
-            continue
-        layout = ctx.layouts.get(letter)
-        if layout is None:
-            ctx.stats.skip("satellite of a system without observation types", line_no, sat)
-            continue
-        observations.extend(layout.decode(prn, "".join(parts), line_no, ctx.stats, power_failure))
+        observations.extend(ctx.satellite(sat, "G", "".join(parts), line_no, power_failure))
     return observations

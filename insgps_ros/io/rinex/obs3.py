@@ -25,7 +25,7 @@ from collections.abc import Iterator
 
 from insgps_ros.io.rinex import timesys
 from insgps_ros.io.rinex.cursor import LineCursor
-from insgps_ros.io.rinex.obs_layout import ObsContext, parse_sat_id
+from insgps_ros.io.rinex.obs_layout import ObsContext
 from insgps_ros.nav.gnss.types import ObservationEpoch, SignalObservation
 
 
@@ -122,16 +122,5 @@ def _satellites(cur: LineCursor, count: int, start: int, ctx: ObsContext,
                 power_failure: bool) -> list[SignalObservation]:
     observations: list[SignalObservation] = []
     for line_no, line in _take(cur, count, start, ctx):
-        try:
-            letter, prn = parse_sat_id(line[0:3], default_letter="")
-        except ValueError as err:
-            ctx.stats.skip("unreadable satellite id", line_no, str(err))
-            continue
-        if not ctx.wanted(letter):
-            continue
-        layout = ctx.layouts.get(letter)
-        if layout is None:
-            ctx.stats.skip("satellite of a system without observation types", line_no, line[0:3])
-            continue
-        observations.extend(layout.decode(prn, line[3:], line_no, ctx.stats, power_failure))
+        observations.extend(ctx.satellite(line[0:3], "", line[3:], line_no, power_failure))
     return observations

@@ -153,6 +153,22 @@ class ObsContext:
             self.rebuild()
         self.events.append(ObsEvent(gps_ns, flag, line_no, [r for _, r in records]))
 
+    def satellite(self, sat_text: str, default_letter: str, fields: str, line_no: int,
+                  power_failure: bool) -> list[SignalObservation]:
+        """One satellite's observation fields (RINEX 2 or 3) -> its signals; bad ids skipped, counted."""
+        try:
+            letter, prn = parse_sat_id(sat_text, default_letter=default_letter)
+        except ValueError as err:
+            self.stats.skip("unreadable satellite id", line_no, str(err))
+            return []
+        if not self.wanted(letter):
+            return []
+        layout = self.layouts.get(letter)
+        if layout is None:
+            self.stats.skip("satellite of a system without observation types", line_no, sat_text)
+            return []
+        return layout.decode(prn, fields, line_no, self.stats, power_failure)
+
     def epoch(self, gps_ns: int, flag: int, clock_s: float,
               observations: list[SignalObservation]) -> ObservationEpoch:
         self.stats.records_read += 1
