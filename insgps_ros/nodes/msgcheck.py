@@ -89,9 +89,24 @@ def _qos() -> Any:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def run_publisher(seconds: float) -> int:
+def _spin_until(node: Any, seconds: float, done: Any) -> None:
+    """Spin ``node`` until ``done()``, the time is up, Ctrl-C or an external shutdown; then clean up."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+
+    end = node.get_clock().now().nanoseconds + int(seconds * 1e9)
+    try:
+        while rclpy.ok() and not done() and node.get_clock().now().nanoseconds < end:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # a requested stop: clean up below
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def run_publisher(seconds: float) -> int:
+    import rclpy
 
     rclpy.init()
     node = rclpy.create_node("insgps_msgcheck_pub")
@@ -103,21 +118,12 @@ def run_publisher(seconds: float) -> int:
             pub.publish(msgs[name])
 
     node.create_timer(0.2, tick)
-    end = node.get_clock().now().nanoseconds + int(seconds * 1e9)
-    try:
-        while rclpy.ok() and node.get_clock().now().nanoseconds < end:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    _spin_until(node, seconds, lambda: False)
     return 0
 
 
 def run_subscriber(seconds: float) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException
 
     rclpy.init()
     node = rclpy.create_node("insgps_msgcheck_sub")
@@ -133,16 +139,7 @@ def run_subscriber(seconds: float) -> int:
     for name in MESSAGE_NAMES:
         cls = message_class(f"insgps_msgs/{name}")
         node.create_subscription(cls, _topic(name), make_cb(name), _qos())
-    end = node.get_clock().now().nanoseconds + int(seconds * 1e9)
-    try:
-        while (rclpy.ok() and len(received) < len(MESSAGE_NAMES)
-               and node.get_clock().now().nanoseconds < end):
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    _spin_until(node, seconds, lambda: len(received) == len(MESSAGE_NAMES))
     return 0 if len(received) == len(MESSAGE_NAMES) else 1
 
 
