@@ -19,7 +19,7 @@ import itertools
 import logging
 import math
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
@@ -120,19 +120,24 @@ def write_obs(out: Path | TextIO, epochs: Sequence[ObservationEpoch], info: ObsH
         raise DataError(f"{_name(out)}: no observations to write")
     types = observation_types(kept)
     report = WriteReport()
-    if isinstance(out, Path):
-        try:
-            with out.open("w", encoding="ascii", newline="\n") as fh:
-                _write_obs(fh, kept, info, types, report)
-        except OSError as err:
-            raise DataError(f"{out}: cannot write RINEX observation file: {err}") from err
-    else:
-        _write_obs(out, kept, info, types, report)
+    _write_to(out, "observation", lambda fh: _write_obs(fh, kept, info, types, report))
     return report
 
 
 def _name(out: Path | TextIO) -> str:
     return str(out) if isinstance(out, Path) else getattr(out, "name", "<stream>")
+
+
+def _write_to(out: Path | TextIO, kind: str, write: Callable[[TextIO], None]) -> None:
+    """Run ``write`` on an open stream, or on ``out`` opened as ASCII with LF line ends."""
+    if not isinstance(out, Path):
+        write(out)
+        return
+    try:
+        with out.open("w", encoding="ascii", newline="\n") as fh:
+            write(fh)
+    except OSError as err:
+        raise DataError(f"{out}: cannot write RINEX {kind} file: {err}") from err
 
 
 def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
@@ -243,14 +248,7 @@ def write_gps_nav(out: Path | TextIO, ephemerides: Sequence[GpsEphemeris], progr
     if not ephemerides:
         raise DataError(f"{_name(out)}: no GPS ephemerides to write")
     ordered = sorted(ephemerides, key=lambda e: (e.toc_gps_ns, e.prn))
-    if isinstance(out, Path):
-        try:
-            with out.open("w", encoding="ascii", newline="\n") as fh:
-                _write_nav(fh, ordered, program, leap_seconds, klobuchar)
-        except OSError as err:
-            raise DataError(f"{out}: cannot write RINEX navigation file: {err}") from err
-    else:
-        _write_nav(out, ordered, program, leap_seconds, klobuchar)
+    _write_to(out, "navigation", lambda fh: _write_nav(fh, ordered, program, leap_seconds, klobuchar))
     return len(ordered)
 
 
