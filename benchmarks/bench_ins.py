@@ -28,13 +28,13 @@ import time
 import numpy as np
 from scipy import signal
 
-from insgps_ros.io import imu_params
 from insgps_ros.nav import attitude as att
 from insgps_ros.nav import earth
 from insgps_ros.nav import strapdown as sd
 from insgps_ros.nav import trajectory as tr
 from insgps_ros.nav.imu import compensation as cp
 from insgps_ros.nav.imu import motionpak as mp
+from insgps_ros.params import imu as imu_params
 
 NS = 10**9
 START = 2300 * 604_800 * NS + 345_600 * NS

@@ -71,10 +71,10 @@ def _stats(enu: np.ndarray) -> dict[str, float]:
 
 
 def _spp(epochs: list, ephemerides: list) -> tuple[list[tuple[int, np.ndarray]], list, dict[str, int]]:
-    from insgps_ros.io.gnss_config import load_gnss_settings
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gnss.ephemeris import EphemerisStore
     from insgps_ros.nav.gnss.solutions import single_point_position
+    from insgps_ros.params.gnss import load_gnss_settings
 
     settings = load_gnss_settings()
     store = EphemerisStore(settings.ephemeris, ephemerides)
@@ -91,8 +91,8 @@ def _spp(epochs: list, ephemerides: list) -> tuple[list[tuple[int, np.ndarray]],
 
 
 def walk_figures() -> dict[str, object]:
-    from insgps_ros.io.receiver_logs import log_records
-    from insgps_ros.io.receiver_types import ReceiverFix
+    from insgps_ros.io.receivers.logs import log_records
+    from insgps_ros.io.receivers.types import ReceiverFix
     from insgps_ros.nav import earth
     from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch, ReceiverRole
 
@@ -119,8 +119,8 @@ def walk_figures() -> dict[str, object]:
 
 
 def testglo_figures() -> dict[str, object]:
-    from insgps_ros.io.receiver_logs import log_records
-    from insgps_ros.io.receiver_types import StationPosition
+    from insgps_ros.io.receivers.logs import log_records
+    from insgps_ros.io.receivers.types import StationPosition
     from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch, ReceiverRole
 
     records = list(log_records(TESTGLO, ReceiverRole.MASTER, "testglo"))
@@ -139,7 +139,7 @@ def testglo_figures() -> dict[str, object]:
 def robustness_figures(trials: int = 200, seed: int = 7) -> dict[str, object]:
     from pyubx2 import ERR_IGNORE, UBXReader
 
-    from insgps_ros.io.stream import iter_frames
+    from insgps_ros.io.receivers.stream import iter_frames
 
     corpus = []
     for name in ("ubx/pygpsdata-MIXED3.log", "ubx/pygpsdata-RXMRAWX.log",
@@ -180,8 +180,8 @@ def robustness_figures(trials: int = 200, seed: int = 7) -> dict[str, object]:
 
 
 def speed_figures() -> dict[str, float]:
-    from insgps_ros.io.receiver_decoder import ReceiverDecoder
-    from insgps_ros.io.stream import FrameDecoder
+    from insgps_ros.io.receivers.decoder import ReceiverDecoder
+    from insgps_ros.io.receivers.stream import FrameDecoder
 
     data = (WALK / "gnss_1730.ubx").read_bytes()
     t0 = time.perf_counter()

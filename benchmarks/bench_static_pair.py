@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from insgps_ros.io.gnss_config import load_gnss_settings
 from insgps_ros.io.rinex import read_nav_file, read_obs, read_obs_header
 from insgps_ros.nav import earth
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, spp_solutions
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.solutions import cov_enu
+from insgps_ros.params.gnss import load_gnss_settings
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "static_pair"
 

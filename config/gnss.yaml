@@ -1,6 +1,6 @@
 # GPS core: stand-alone solutions (SPP, DGPS, DD-Doppler velocity), double differences,
 # ephemeris selection (node "gnss") and the observable simulator (node "gnss_simulation").
-# ROS 2 params-file format; units in the key names. Read by insgps_ros/io/gnss_config.py, which
+# ROS 2 params-file format; units in the key names. Read by insgps_ros/params/gnss.py, which
 # refuses a missing or out-of-range key naming this file, the key and the value.
 #
 # Thesis Table 4.1 (Schwarz et al. 1994a) gives the 1995 accuracy: point positioning 100 m

@@ -1,6 +1,6 @@
 # Receiver streams: framing limits, serial ports, NTRIP, simulated receivers (ROS 2 params-file format).
-# Units are in the key names; loaders: insgps_ros/io/sources.py (receiver_stream, gps_parser),
-# insgps_ros/io/ntrip.py (ntrip_client), insgps_ros/io/receiver_sim.py (receiver_sim).
+# Units are in the key names; loaders: insgps_ros/io/receivers/sources.py (receiver_stream, gps_parser),
+# insgps_ros/io/receivers/ntrip.py (ntrip_client), insgps_ros/io/receivers/sim.py (receiver_sim).
 
 receiver_stream:
   ros__parameters:

@@ -3,7 +3,7 @@
 Observations from RXM-RAWX / RXM-RAW or RTCM 1002/1004/MSM4-7, GPS ephemerides from RXM-SFRBX /
 RXM-SFRB or RTCM 1019. The header's approximate position is the base station's RTCM 1005/1006
 position, else the receiver's first 3-D NAV-PVT / GGA fix, else zero. Bad frames are skipped and
-reported. The output reads in georinex and RTKLIB (tests/receivers/test_rinex_write.py).
+reported. The output reads in georinex and RTKLIB (tests/io/rinex/test_write.py).
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.receiver_decoder import ReceiverDecoder
-    from insgps_ros.io.receiver_logs import file_reference_gps_ns
-    from insgps_ros.io.receiver_types import FixType, ReceiverFix, StationPosition
-    from insgps_ros.io.rinex_write import ObsHeaderInfo, write_gps_nav, write_obs
+    from insgps_ros.io.receivers.decoder import ReceiverDecoder
+    from insgps_ros.io.receivers.logs import file_reference_gps_ns
+    from insgps_ros.io.receivers.types import FixType, ReceiverFix, StationPosition
+    from insgps_ros.io.rinex.write import ObsHeaderInfo, write_gps_nav, write_obs
     from insgps_ros.nav import earth
     from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch
     from insgps_ros.nav.gpstime import NS_PER_S, from_unix_ns

@@ -83,9 +83,9 @@ def dds_step(seconds: float) -> bool:
 
 
 def gnss_step(work: Path, nav: Path, seconds: float) -> bool:
-    from insgps_ros.io.receiver_logs import log_records
-    from insgps_ros.io.receiver_types import ReceiverFix
-    from insgps_ros.io.trajectory_csv import read_trajectory
+    from insgps_ros.io.receivers.logs import log_records
+    from insgps_ros.io.receivers.types import ReceiverFix
+    from insgps_ros.io.trajectory.csv import read_trajectory
     from insgps_ros.nav import earth
 
     if not nav.is_file():

@@ -59,15 +59,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from insgps_ros.io import gnss_files
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.gnss_config import load_gnss_settings
     from insgps_ros.io.rinex import read_nav_file
-    from insgps_ros.io.trajectory_csv import TrajectoryWriter
+    from insgps_ros.io.trajectory.csv import TrajectoryWriter
     from insgps_ros.nav import earth
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gnss.ephemeris import EphemerisStore
     from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, enu_sigmas, spp_solutions
     from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
     from insgps_ros.nav.gnss.types import ReceiverRole
+    from insgps_ros.params.gnss import load_gnss_settings
 
     mode = args.mode or ("dgps" if args.master else "spp")
     if mode == "dgps" and args.master is None:

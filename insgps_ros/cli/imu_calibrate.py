@@ -39,13 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from insgps_ros.io import imu_params
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.imu_csv import read_imu_csv
+    from insgps_ros.io.imu.csv import read_imu_csv
     from insgps_ros.nav.attitude import dcm_l_b_from_euler, yaw_from_heading
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.imu.calibration import fit_static
     from insgps_ros.nav.imu.compensation import ACCEL, GYRO, TEMP, LowpassAverager
+    from insgps_ros.params import imu as imu_params
 
     try:
         cfg = imu_params.load_compensation(args.config)

@@ -43,14 +43,14 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from insgps_ros.io import imu_params
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.imu_csv import ImuCsvWriter
-    from insgps_ros.io.trajectory_csv import TrajectoryWriter
+    from insgps_ros.io.imu.csv import ImuCsvWriter
+    from insgps_ros.io.trajectory.csv import TrajectoryWriter
     from insgps_ros.nav import trajectory as tr
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
     from insgps_ros.nav.imu import motionpak as mp
+    from insgps_ros.params import imu as imu_params
 
     try:
         start_ns = from_week_tow(args.start_week, args.start_tow)

@@ -47,12 +47,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from insgps_ros.io import imu_params
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.trajectory_csv import read_trajectory
+    from insgps_ros.io.trajectory.csv import read_trajectory
     from insgps_ros.nav import strapdown as sd
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gpstime import NS_PER_S, to_week_tow
+    from insgps_ros.params import imu as imu_params
 
     try:
         cfg = imu_params.load_compensation(args.config)
@@ -104,8 +104,8 @@ def _navigate(args: argparse.Namespace, cfg: Any, channels: Any, sd_config: Any,
     import numpy as np
 
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.imu_csv import read_imu_csv
-    from insgps_ros.io.trajectory_csv import TrajectoryWriter
+    from insgps_ros.io.imu.csv import read_imu_csv
+    from insgps_ros.io.trajectory.csv import TrajectoryWriter
     from insgps_ros.nav import strapdown as sd
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.imu.compensation import ImuCompensator

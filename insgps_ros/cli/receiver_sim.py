@@ -2,7 +2,7 @@
 
 The GPS core's simulator (config/gnss.yaml ``gnss_simulation``) makes the observables of a static
 base and a vehicle on a straight line (config/receivers.yaml ``receiver_sim``) with the broadcast
-ephemerides of ``--nav``; :mod:`insgps_ros.io.receiver_sim` turns them into UBX and RTCM 3 and
+ephemerides of ``--nav``; :mod:`insgps_ros.io.receivers.sim` turns them into UBX and RTCM 3 and
 streams them at real-time pace (``realtime_factor``) to a pty (its path is printed: use it as
 ``serial:PATH``) and/or TCP ports, or writes them to log files at once.
 """
@@ -41,9 +41,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.gnss_config import load_gnss_settings, load_simulation_config
     from insgps_ros.io.gnss_files import load_gps_ephemerides
-    from insgps_ros.io.receiver_sim import (
+    from insgps_ros.io.receivers.sim import (
         TcpStreamer,
         base_stream,
         load_sim_receiver_config,
@@ -57,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.nav.gnss.ephemeris import EphemerisStore
     from insgps_ros.nav.gnss.simulate import simulate
     from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
+    from insgps_ros.params.gnss import load_gnss_settings, load_simulation_config
 
     outputs = (args.vehicle_pty, args.vehicle_tcp, args.base_tcp, args.vehicle_file, args.base_file)
     if all(o is None or o is False for o in outputs):

@@ -30,8 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.receiver_decoder import ReceiverDecoder
-    from insgps_ros.io.sources import load_parser_settings, load_stream_settings, open_source
+    from insgps_ros.io.receivers.decoder import ReceiverDecoder
+    from insgps_ros.io.receivers.sources import load_parser_settings, load_stream_settings, open_source
     from insgps_ros.nav.gnss.types import ReceiverRole
     from insgps_ros.nav.gpstime import from_unix_ns
 
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         from pathlib import Path
 
-        from insgps_ros.io.receiver_logs import file_reference_gps_ns
+        from insgps_ros.io.receivers.logs import file_reference_gps_ns
 
         reference = file_reference_gps_ns(Path(spec[5:]))
     decoder = ReceiverDecoder(ReceiverRole[args.role.upper()], spec, reference, stream_cfg.leap_seconds,

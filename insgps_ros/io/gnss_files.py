@@ -8,7 +8,7 @@ bytes; NMEA (often interleaved in binary logs, and without raw data) only when n
 frame is found.
 
 The loaders dispatch on that format: RINEX goes to :mod:`insgps_ros.io.rinex`; UBX and RTCM 3 go to
-``insgps_ros.io.receiver_logs`` (imported only when needed). NMEA carries no raw observations or
+``insgps_ros.io.receivers.logs`` (imported only when needed). NMEA carries no raw observations or
 ephemerides and is refused for those, with the file named.
 """
 
@@ -117,12 +117,12 @@ def _nmea_bytes(data: bytes) -> int:
 
 def _receiver_logs(path: Path, fmt: str) -> Any:
     try:
-        return importlib.import_module("insgps_ros.io.receiver_logs")
+        return importlib.import_module("insgps_ros.io.receivers.logs")
     except ModuleNotFoundError as err:
-        if err.name != "insgps_ros.io.receiver_logs":
+        if err.name != "insgps_ros.io.receivers.logs":
             raise
         raise DataError(f"{path}: {fmt} files are not supported yet "
-                        "(insgps_ros.io.receiver_logs is missing)") from err
+                        "(insgps_ros.io.receivers.logs is missing)") from err
 
 
 def _refuse(path: Path, fmt: str, what: str) -> DataError:

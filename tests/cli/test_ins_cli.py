@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from insgps_ros.cli import main
-from insgps_ros.io.trajectory_csv import read_trajectory
+from insgps_ros.io.trajectory.csv import read_trajectory
 from insgps_ros.nav import attitude as att
 from insgps_ros.nav import earth
 from insgps_ros.nav import trajectory as tr

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from insgps_ros.io import imu_params
 from insgps_ros.nav import alignment as al
 from insgps_ros.nav import attitude as att
 from insgps_ros.nav import earth
@@ -15,6 +14,7 @@ from insgps_ros.nav import trajectory as tr
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.imu import compensation as cp
 from insgps_ros.nav.imu import motionpak as mp
+from insgps_ros.params import imu as imu_params
 
 MG = 9.80665e-3
 

@@ -17,7 +17,7 @@ Numbers may use ``D`` or ``E`` exponents and omit the leading zero. Records are 
 first line (a satellite id in column 1; continuation lines start with blanks), so records of
 other systems, whatever their length (GLONASS/SBAS 4 lines, GLONASS 3.05 5 lines), are read past.
 
-Rules (decided here, tested in tests/rinex):
+Rules (decided here, tested in tests/io/rinex):
 
 - Only GPS records become ephemerides. Other systems (Galileo, GLONASS, BeiDou, QZSS, SBAS, IRNSS)
   are counted per system under ``stats.ignored`` (QZSS LNAV has the GPS layout but is another

@@ -5,7 +5,7 @@ Epoch line ``_yy_mm_dd_hh_mm_ss.sssssss__f_nn`` + up to 12 satellites (A1,I2; bl
 columns. Each satellite then has ceil(n_types / 5) lines of 16-character fields, in the order of
 ``# / TYPES OF OBSERV``.
 
-Rules (decided here, tested in tests/rinex) — the same as for RINEX 3 (:mod:`.obs3`) where they
+Rules (decided here, tested in tests/io/rinex) — the same as for RINEX 3 (:mod:`.obs3`) where they
 apply: flags 0/1 yield epochs (1 marks all carriers slipped), 2-5 are events whose header records
 are applied, 6 records are read past and counted as ignored. RINEX 2 has no record marker, so:
 

@@ -3,7 +3,7 @@
 Epoch record ``> yyyy mm dd hh mm ss.sssssss  f nnn      clock-offset``, then one line per satellite
 (``G05`` then 16-character fields in the order of the system's SYS / # / OBS TYPES).
 
-Rules (decided here, tested in tests/rinex):
+Rules (decided here, tested in tests/io/rinex):
 
 - Epoch flag 0 and 1 carry observations; flag 1 (power failure since the previous epoch) is
   yielded with every carrier phase marked as slipped.

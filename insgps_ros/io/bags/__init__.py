@@ -1,0 +1,1 @@
+"""ROS 2 bags through rosbags: a typestore that knows the project's messages."""

@@ -1,0 +1,373 @@
+"""RTCM 3 messages (parsed by pyrtcm) -> the project's GNSS types (RTCM 10403.3 data fields DFnnn).
+
+- 1002 / 1004 (GPS L1 / L1+L2 legacy observables) and MSM4-7 (1074-1077 GPS, and the same for
+  Galileo 109x, QZSS 111x, BeiDou 112x, SBAS 110x) -> :class:`ObservationEpoch`; messages of one
+  epoch (multiple-message bit DF393 / synchronous GNSS flag DF005) are merged into one epoch.
+  GLONASS (1010/1012, 108x) is counted and skipped: its time scale and frequency channels are not
+  handled here.
+- 1019 -> :class:`GpsEphemeris` (angles: pyrtcm gives semicircles, converted with GPS pi).
+- 1005 / 1006 -> :class:`StationPosition` (antenna reference point, e-frame).
+
+Observables, as RTKLIB's rtcm3.c forms them (the independent implementation checked against):
+pseudorange = DF011 + DF014 x 299792.458 m; L1 phase = (pseudorange + DF012) / lambda_1 with the
++-1500-cycle roll-over adjustment of the standard; L2 from DF017 / DF018 relative to the L1
+pseudorange. MSM: rough range DF397 + DF398 (ms) plus fine DF400/DF405 (code), DF401/DF406 (phase)
+times c / 1000; Doppler = -(DF399 + DF404) / lambda (phase-range rate to RINEX Doppler sign).
+Invalid-value markers of each field give ``nan``. A loss of lock (lock-time indicator decreasing,
+a new signal, or a half-cycle flag change) sets ``cycle_slip``.
+
+Time: DF004 is GPS time of week (ms); the week comes from the caller's reference time (a log's
+own 1019 messages, or the system clock for a live stream), see
+:func:`insgps_ros.io.receivers.gps_lnav.full_week`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+from insgps_ros.io.receivers import gps_lnav
+from insgps_ros.io.receivers.types import StationPosition
+from insgps_ros.nav.gnss.types import (
+    GPS_L1_HZ,
+    GPS_L2_HZ,
+    GPS_L5_HZ,
+    SPEED_OF_LIGHT_MPS,
+    GnssSystem,
+    GpsEphemeris,
+    ObservationEpoch,
+    ReceiverRole,
+    SignalObservation,
+)
+from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS, from_unix_ns, from_week_tow, resolve_week
+
+log = logging.getLogger(__name__)
+
+Record = ObservationEpoch | GpsEphemeris | StationPosition
+
+RANGE_MS_M = SPEED_OF_LIGHT_MPS / 1000.0    # one light-millisecond (DF014 ambiguity unit)
+PHASE_ROLLOVER_CYCLES = 1500.0
+GPS_MINUS_BDT_S = 14
+
+# MSM: message number // 10 -> system and the band (RINEX code digit) -> carrier frequency
+MSM_SYSTEMS = {107: GnssSystem.GPS, 109: GnssSystem.GALILEO, 110: GnssSystem.SBAS,
+               111: GnssSystem.QZSS, 112: GnssSystem.BEIDOU}
+BAND_HZ: dict[GnssSystem, dict[str, float]] = {
+    GnssSystem.GPS: {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ},
+    GnssSystem.QZSS: {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ, "6": 1_278.75e6},
+    GnssSystem.SBAS: {"1": GPS_L1_HZ, "5": GPS_L5_HZ},
+    GnssSystem.GALILEO: {"1": GPS_L1_HZ, "5": GPS_L5_HZ, "7": 1_207.14e6, "8": 1_191.795e6,
+                         "6": 1_278.75e6},
+    GnssSystem.BEIDOU: {"2": 1_561.098e6, "7": 1_207.14e6, "6": 1_268.52e6, "1": GPS_L1_HZ,
+                        "5": GPS_L5_HZ},
+}
+_LEGACY_L1_CODE = {0: "1C", 1: "1W"}                    # DF010
+_LEGACY_L2_CODE = {0: "2X", 1: "2P", 2: "2D", 3: "2W"}  # DF016: C/A, P, cross-correlated, codeless
+# (DF016 0 is "C/A code" on L2, i.e. L2C for modern receivers; RTKLIB writes 2X for it)
+
+
+def legacy_lock_time_s(indicator: int) -> float:
+    """DF013 / DF019 lock time indicator -> minimum lock time (RTCM 10403 Table 3.4-2)."""
+    if indicator < 24:
+        return float(indicator)
+    if indicator < 48:
+        return 2.0 * indicator - 24
+    if indicator < 72:
+        return 4.0 * indicator - 120
+    if indicator < 96:
+        return 8.0 * indicator - 408
+    if indicator < 120:
+        return 16.0 * indicator - 1176
+    if indicator < 127:
+        return 32.0 * indicator - 3096
+    return 937.0
+
+
+def msm_lock_time_s(indicator: int, extended: bool) -> float:
+    """DF402 (4 bit) or DF407 (10 bit, MSM6/7) -> minimum lock time in s (Tables 3.5-74, -75).
+
+    DF407: 1 ms steps below 64, then segments of 32 indicator values whose step doubles each time.
+    """
+    if not extended:
+        return 0.0 if indicator == 0 else 2.0 ** (indicator + 4) / 1000.0
+    if indicator < 64:
+        return indicator / 1000.0
+    if indicator >= 704:
+        return 67_108.864
+    value, start, step = 64.0, 64, 2.0
+    while indicator >= start + 32:
+        value += 32 * step
+        start += 32
+        step *= 2
+    return (value + (indicator - start) * step) / 1000.0
+
+
+def _richness(obs: SignalObservation) -> int:
+    values = (obs.pseudorange_m, obs.carrier_phase_cycles, obs.doppler_hz, obs.cn0_dbhz, obs.lock_time_s)
+    return sum(math.isfinite(v) for v in values)
+
+
+def _invalid(value: float, marker: float) -> bool:
+    return abs(value - marker) < 1e-9 * max(1.0, abs(marker))
+
+
+@dataclass
+class _Pending:
+    gps_ns: int
+    observations: list[SignalObservation] = field(default_factory=list)
+    more: bool = False              # the last message said more of this epoch follow
+
+
+class RtcmDecoder:
+    """Stateful mapping of one RTCM 3 stream (one base station); :meth:`decode` -> 0..n records."""
+
+    def __init__(self, role: ReceiverRole = ReceiverRole.MASTER, receiver_id: str = "",
+                 reference_gps_ns: int | None = None, leap_seconds: int = DEFAULT_LEAP_SECONDS) -> None:
+        self.role = role
+        self.receiver_id = receiver_id
+        self.reference_gps_ns = (reference_gps_ns if reference_gps_ns is not None
+                                 else from_unix_ns(time.time_ns(), leap_seconds))
+        self.decoded: Counter[str] = Counter()    # messages mapped, by identity
+        self.skipped: Counter[str] = Counter()    # what was not usable, by reason
+        self.station: StationPosition | None = None
+        self._pending: _Pending | None = None
+        self._last_time_ns: int | None = None
+        self._locks: dict[tuple[GnssSystem, int, str], float] = {}
+        self._half: dict[tuple[GnssSystem, int, str], bool] = {}
+        self._phase: dict[tuple[GnssSystem, int, str], float] = {}
+
+    @property
+    def time_reference_ns(self) -> int:
+        return self._last_time_ns if self._last_time_ns is not None else self.reference_gps_ns
+
+    def decode(self, message: Any) -> list[Record]:
+        identity = str(getattr(message, "identity", ""))
+        number = int(identity) if identity.isdigit() else -1
+        try:
+            if number in (1002, 1004):
+                records = self._legacy(message, number)
+            elif number // 10 in MSM_SYSTEMS and 4 <= number % 10 <= 7:
+                records = self._msm(message, number)
+            elif number == 1019:
+                records = [self._ephemeris(message)]
+            elif number in (1005, 1006):
+                records = [self._station(message, number)]
+            else:
+                if number in (1009, 1010, 1011, 1012) or (number // 10 == 108):
+                    self.skipped["glonass_skipped"] += 1
+                elif number // 10 in MSM_SYSTEMS and 1 <= number % 10 <= 3:
+                    self.skipped["msm1_to_3_not_used"] += 1     # no carrier / Doppler or no code
+                return []
+        except (AttributeError, KeyError, TypeError, ValueError, IndexError) as err:
+            self.skipped[f"{identity}_unusable"] += 1
+            log.debug("%s: RTCM %s not mapped: %s", self.receiver_id or "rtcm3", identity, err)
+            return []
+        self.decoded[identity] += 1
+        return records
+
+    def flush(self) -> list[Record]:
+        """The epoch still being assembled (end of a stream)."""
+        return self._emit()
+
+    # ----------------------------------------------------------------- epochs
+    def _emit(self) -> list[Record]:
+        if self._pending is None:
+            return []
+        pending, self._pending = self._pending, None
+        station = self.station.as_array() if self.station is not None else None
+        return [ObservationEpoch(gps_ns=pending.gps_ns, observations=pending.observations,
+                                 receiver_id=self.receiver_id, role=self.role,
+                                 station_position_e_m=station)]
+
+    def _add(self, gps_ns: int, observations: list[SignalObservation], more: bool) -> list[Record]:
+        out: list[Record] = []
+        if self._pending is not None and self._pending.gps_ns != gps_ns:
+            out += self._emit()
+        if self._pending is None:
+            self._pending = _Pending(gps_ns)
+        self._merge(self._pending.observations, observations)
+        self._pending.more = more
+        self._last_time_ns = gps_ns
+        if not more:
+            out += self._emit()
+        return out
+
+    def _merge(self, into: list[SignalObservation], new: list[SignalObservation]) -> None:
+        """Add ``new`` to an epoch; a signal sent twice (e.g. 1004 and 1077) is kept once, the copy
+        with more observables winning (MSM7 over 1004: it adds Doppler and finer resolution)."""
+        index = {(o.system, o.prn, o.signal): i for i, o in enumerate(into)}
+        for obs in new:
+            key = (obs.system, obs.prn, obs.signal)
+            if key not in index:
+                index[key] = len(into)
+                into.append(obs)
+                continue
+            self.skipped["duplicate_signal"] += 1
+            if _richness(obs) > _richness(into[index[key]]):
+                into[index[key]] = obs
+
+    def _gps_time(self, tow_ms: int, plus_s: int = 0) -> int:
+        """GPS time of a time of week in ms (``plus_s``: GPS minus the message's time scale)."""
+        tow_s = (tow_ms / 1000.0 + plus_s) % 604_800
+        return from_week_tow(resolve_week(tow_s, self.time_reference_ns), tow_s)
+
+    def _slip(self, key: tuple[GnssSystem, int, str], lock_s: float, half_unresolved: bool) -> bool:
+        previous = self._locks.get(key)
+        half_before = self._half.get(key)
+        self._locks[key] = lock_s
+        self._half[key] = half_unresolved
+        return previous is None or lock_s < previous or half_before != half_unresolved
+
+    def _adjust_phase(self, key: tuple[GnssSystem, int, str], cycles: float, slip: bool) -> float:
+        """The standard's +-1500-cycle roll-over of (phase - pseudorange) kept continuous."""
+        last = self._phase.get(key)
+        if last is not None and not slip:
+            if cycles < last - PHASE_ROLLOVER_CYCLES / 2:
+                cycles += PHASE_ROLLOVER_CYCLES
+            elif cycles > last + PHASE_ROLLOVER_CYCLES / 2:
+                cycles -= PHASE_ROLLOVER_CYCLES
+        self._phase[key] = cycles
+        return cycles
+
+    # ----------------------------------------------------------------- 1002 / 1004
+    def _legacy(self, msg: Any, number: int) -> list[Record]:
+        gps_ns = self._gps_time(int(msg.DF004))
+        observations: list[SignalObservation] = []
+        lam1 = SPEED_OF_LIGHT_MPS / GPS_L1_HZ
+        lam2 = SPEED_OF_LIGHT_MPS / GPS_L2_HZ
+        for i in range(1, int(msg.DF006) + 1):
+            prn = int(getattr(msg, f"DF009_{i:02d}"))
+            if not 1 <= prn <= 32:
+                self.skipped["legacy_non_gps_prn"] += 1   # 40-58 are SBAS in 1002/1004; not handled
+                continue
+            pr1 = float(getattr(msg, f"DF011_{i:02d}")) + int(getattr(msg, f"DF014_{i:02d}")) * RANGE_MS_M
+            code1 = _LEGACY_L1_CODE.get(int(getattr(msg, f"DF010_{i:02d}")), "1C")
+            key1 = (GnssSystem.GPS, prn, code1)
+            slip1 = self._slip(key1, legacy_lock_time_s(int(getattr(msg, f"DF013_{i:02d}"))), False)
+            ppr1 = float(getattr(msg, f"DF012_{i:02d}"))
+            phase1 = math.nan
+            if not _invalid(ppr1, -262.144):
+                phase1 = pr1 / lam1 + self._adjust_phase(key1, ppr1 / lam1, slip1)
+            observations.append(SignalObservation(
+                system=GnssSystem.GPS, prn=prn, signal=code1, pseudorange_m=pr1,
+                carrier_phase_cycles=phase1, cn0_dbhz=float(getattr(msg, f"DF015_{i:02d}")) or math.nan,
+                frequency_hz=GPS_L1_HZ, cycle_slip=slip1 and math.isfinite(phase1)))
+            if number != 1004:
+                continue
+            code2 = _LEGACY_L2_CODE.get(int(getattr(msg, f"DF016_{i:02d}")), "2W")
+            key2 = (GnssSystem.GPS, prn, code2)
+            slip2 = self._slip(key2, legacy_lock_time_s(int(getattr(msg, f"DF019_{i:02d}"))), False)
+            pr21 = float(getattr(msg, f"DF017_{i:02d}"))
+            ppr2 = float(getattr(msg, f"DF018_{i:02d}"))
+            phase2 = math.nan
+            if not _invalid(ppr2, -262.144):
+                phase2 = pr1 / lam2 + self._adjust_phase(key2, ppr2 / lam2, slip2)
+            observations.append(SignalObservation(
+                system=GnssSystem.GPS, prn=prn, signal=code2,
+                pseudorange_m=math.nan if _invalid(pr21, -163.84) else pr1 + pr21,
+                carrier_phase_cycles=phase2, cn0_dbhz=float(getattr(msg, f"DF020_{i:02d}")) or math.nan,
+                frequency_hz=GPS_L2_HZ, cycle_slip=slip2 and math.isfinite(phase2)))
+        return self._add(gps_ns, observations, bool(msg.DF005))
+
+    # ----------------------------------------------------------------- MSM4-7
+    def _msm(self, msg: Any, number: int) -> list[Record]:
+        from pyrtcm.rtcmhelpers import parse_msm
+
+        system = MSM_SYSTEMS[number // 10]
+        kind = number % 10
+        meta, sats, cells = parse_msm(msg)
+        tow_ms = int(meta["epoch"])
+        gps_ns = self._gps_time(tow_ms, GPS_MINUS_BDT_S if system is GnssSystem.BEIDOU else 0)
+        if (system is GnssSystem.BEIDOU and self._pending is not None and self._pending.more
+                and gps_ns != self._pending.gps_ns and self._gps_time(tow_ms) == self._pending.gps_ns):
+            # the previous message announced more of its epoch, and this BeiDou time of week is
+            # that epoch's GPS time: an encoder that tagged BeiDou in GPS time (seen in 2012 data)
+            gps_ns = self._pending.gps_ns
+            self.decoded["beidou_tagged_in_gps_time"] += 1
+        rough: dict[int, tuple[float, float]] = {}
+        for sat in sats:
+            whole_ms = int(sat["DF397"])
+            if whole_ms == 255:
+                continue                    # rough range invalid
+            rate = float(sat.get("DF399", math.nan))
+            rough[int(sat["PRN"])] = (whole_ms + float(sat["DF398"]),
+                                      math.nan if _invalid(rate, -8192) else rate)
+        # MSM4/5 and MSM6/7 fine fields differ in resolution; their invalid markers (-2^14 x 2^-24,
+        # -2^19 x 2^-29 ms for code, -2^21 x 2^-29, -2^23 x 2^-31 ms for phase) coincide in ms.
+        fine_code, fine_phase = ("DF400", "DF401") if kind in (4, 5) else ("DF405", "DF406")
+        code_bad, phase_bad = -(2.0 ** -10), -(2.0 ** -8)
+        observations = []
+        for cell in cells:
+            sat_id = int(cell["CELLPRN"])
+            prn = sat_id - 100 if system is GnssSystem.SBAS else sat_id - 192 if system is GnssSystem.QZSS \
+                else sat_id
+            if sat_id not in rough:
+                continue
+            code = str(cell["CELLSIG"])
+            frequency = BAND_HZ[system].get(code[0])
+            if frequency is None:
+                self.skipped["msm_unknown_band"] += 1
+                continue
+            lam = SPEED_OF_LIGHT_MPS / frequency
+            rough_ms, rough_rate = rough[sat_id]
+            code_ms = float(cell.get(fine_code, math.nan))
+            phase_ms = float(cell.get(fine_phase, math.nan))
+            pseudorange = math.nan if _invalid(code_ms, code_bad) else (rough_ms + code_ms) * RANGE_MS_M
+            extended = "DF407" in cell
+            lock_s = msm_lock_time_s(int(cell["DF407"] if extended else cell["DF402"]), extended)
+            half_unresolved = bool(cell.get("DF420", 0))
+            key = (system, prn, code)
+            slip = self._slip(key, lock_s, half_unresolved)
+            phase = math.nan if _invalid(phase_ms, phase_bad) else (rough_ms + phase_ms) * RANGE_MS_M / lam
+            fine_rate = float(cell.get("DF404", math.nan))
+            doppler = (math.nan if _invalid(fine_rate, -1.6384) or not math.isfinite(rough_rate)
+                       else -(rough_rate + fine_rate) / lam)
+            cnr = float(cell.get("DF408", cell.get("DF403", 0.0)))
+            observations.append(SignalObservation(
+                system=system, prn=prn, signal=code, pseudorange_m=pseudorange, carrier_phase_cycles=phase,
+                doppler_hz=doppler, cn0_dbhz=cnr if cnr > 0 else math.nan, lock_time_s=lock_s,
+                frequency_hz=frequency, cycle_slip=slip and math.isfinite(phase),
+                half_cycle_resolved=not half_unresolved))
+        return self._add(gps_ns, observations, bool(msg.DF393))
+
+    # ----------------------------------------------------------------- 1019
+    def _ephemeris(self, msg: Any) -> GpsEphemeris:
+        pi = gps_lnav.GPS_PI
+        week = gps_lnav.full_week(int(msg.DF076), self.time_reference_ns)
+        toe = float(msg.DF093)
+        # 1019 carries the week of toe (RTCM 10403 DF076 note); keep it
+        ura_index = int(msg.DF077)
+        iodc = int(msg.DF085)
+        return GpsEphemeris(
+            prn=int(msg.DF009), week=week, toe_s=toe, toc_s=float(msg.DF081),
+            sqrt_a_sqrtm=float(msg.DF092), eccentricity=float(msg.DF090), i0_rad=float(msg.DF097) * pi,
+            omega0_rad=float(msg.DF095) * pi, omega_rad=float(msg.DF099) * pi, m0_rad=float(msg.DF088) * pi,
+            delta_n_radps=float(msg.DF087) * pi, idot_radps=float(msg.DF079) * pi,
+            omega_dot_radps=float(msg.DF100) * pi, cuc_rad=float(msg.DF089), cus_rad=float(msg.DF091),
+            crc_m=float(msg.DF098), crs_m=float(msg.DF086), cic_rad=float(msg.DF094),
+            cis_rad=float(msg.DF096), af0_s=float(msg.DF084), af1_sps=float(msg.DF083),
+            af2_sps2=float(msg.DF082), tgd_s=float(msg.DF101), iode=int(msg.DF071), iodc=iodc,
+            health=int(msg.DF102), ura_m=gps_lnav.URA_M[min(ura_index, 15)],
+            fit_interval_h=4.0 if not int(msg.DF137) else gps_lnav.fit_interval_h(iodc))
+
+    # ----------------------------------------------------------------- 1005 / 1006
+    def _station(self, msg: Any, number: int) -> StationPosition:
+        station = StationPosition(
+            station_id=int(msg.DF003),
+            position_e_m=(float(msg.DF025), float(msg.DF026), float(msg.DF027)),
+            antenna_height_m=float(msg.DF028) if number == 1006 else 0.0,
+            gps=bool(msg.DF022), glonass=bool(msg.DF023), galileo=bool(msg.DF024))
+        self.station = station
+        return station
+
+
+def reference_from_ephemerides(ephemerides: list[GpsEphemeris]) -> int | None:
+    """A time reference (GPS ns) from decoded 1019s: the latest toe, or None."""
+    if not ephemerides:
+        return None
+    return max(e.toe_gps_ns for e in ephemerides)
+

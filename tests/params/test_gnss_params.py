@@ -1,0 +1,56 @@
+"""config/gnss.yaml is complete and the loader refuses what it cannot use, naming file and key."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from insgps_ros.params.gnss import load_gnss_settings, load_simulation_config
+from insgps_ros.params.spec import ConfigError, default_config
+
+
+def test_shipped_file_loads() -> None:
+    s = load_gnss_settings()
+    assert s.solver.elevation_mask_rad == pytest.approx(math.radians(10.0))
+    assert s.dd.range_rate_sigma_floor_mps == s.solver.range_rate_sigma_floor_mps
+    sim = load_simulation_config()
+    assert sim.interval_s > 0 and sim.building_mask == () and sim.remote_outages_s == ()
+
+
+def _write(tmp_path: Path, edit) -> Path:  # type: ignore[no-untyped-def]
+    doc = yaml.safe_load(default_config("gnss.yaml").read_text())
+    edit(doc)
+    path = tmp_path / "gnss.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_missing_key_is_refused(tmp_path: Path) -> None:
+    path = _write(tmp_path, lambda d: d["gnss"]["ros__parameters"].pop("elevation_mask_deg"))
+    with pytest.raises(ConfigError, match=rf"{path}.*'elevation_mask_deg'.*None"):
+        load_gnss_settings(path)
+
+
+def test_out_of_range_and_wrong_shape_are_refused(tmp_path: Path) -> None:
+    path = _write(tmp_path, lambda d: d["gnss"]["ros__parameters"].update(false_alarm_probability=2.0))
+    with pytest.raises(ConfigError, match=r"false_alarm_probability.*2.0.*maximum"):
+        load_gnss_settings(path)
+    path = _write(tmp_path, lambda d: d["gnss_simulation"]["ros__parameters"].update(
+        building_mask_deg=[0.0, 90.0]))
+    with pytest.raises(ConfigError, match=r"building_mask_deg.*triples"):
+        load_simulation_config(path)
+    path = _write(tmp_path, lambda d: d["gnss_simulation"]["ros__parameters"].update(
+        remote_outages_s=[10.0, 5.0]))
+    with pytest.raises(ConfigError, match=r"remote_outages_s.*end > start"):
+        load_simulation_config(path)
+
+
+def test_masks_convert_to_radians(tmp_path: Path) -> None:
+    path = _write(tmp_path, lambda d: d["gnss_simulation"]["ros__parameters"].update(
+        building_mask_deg=[350.0, 10.0, 40.0], remote_outages_s=[1.0, 2.0]))
+    sim = load_simulation_config(path)
+    assert sim.building_mask[0] == pytest.approx((math.radians(350), math.radians(10), math.radians(40)))
+    assert sim.remote_outages_s == ((1.0, 2.0),)
