@@ -65,6 +65,12 @@ class NmeaDecoder:
         self._reference_utc_ns = (to_unix_ns(reference_gps_ns, leap_seconds)
                                   if reference_gps_ns is not None else None)
         self._last_gps_ns: int | None = None
+        self.time_stamps = 0                      # sentences that carried a usable time (timebase labels)
+
+    @property
+    def last_time_gps_ns(self) -> int | None:
+        """GPS time of the last sentence that carried a usable time (ZDA, RMC, GGA, GST)."""
+        return self._last_gps_ns
 
     def decode(self, message: Any) -> list[Record]:
         identity = str(getattr(message, "msgID", ""))
@@ -107,6 +113,7 @@ class NmeaDecoder:
     def _stamp(self, utc_ns: int) -> int:
         gps_ns = from_unix_ns(utc_ns, self.leap_seconds)
         self._last_gps_ns = gps_ns
+        self.time_stamps += 1
         return gps_ns
 
     # ----------------------------------------------------------------- sentences
