@@ -1,6 +1,6 @@
 """Receiver time messages as PPS edge labels: UBX TIM-TP, NMEA ZDA and RMC.
 
-Reads any byte stream with the project's frame decoder (:mod:`insgps_ros.io.stream`) and the UBX /
+Reads any byte stream with the project's frame decoder (:mod:`insgps_ros.io.receivers.stream`) and the UBX /
 NMEA mappers, and turns each time message into a :class:`TimeLabel` stamped with its arrival on the
 local clock:
 
@@ -18,10 +18,10 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Literal
 
-from insgps_ros.io.nmea import NmeaDecoder
-from insgps_ros.io.stream import FrameDecoder, Protocol
+from insgps_ros.io.receivers.nmea import NmeaDecoder
+from insgps_ros.io.receivers.stream import FrameDecoder, Protocol
+from insgps_ros.io.receivers.ubx import UbxDecoder
 from insgps_ros.io.timing.clocks import LocalClock
-from insgps_ros.io.ubx import UbxDecoder
 from insgps_ros.nav.gnss.types import ReceiverRole, TimePulse
 from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from pynmeagps import NMEAMessage
 
-from insgps_ros.io import ubx_encode
+from insgps_ros.io.receivers import ubx_encode
 from insgps_ros.io.timing import TimingError
 from insgps_ros.io.timing import linux_pps as lp
 from insgps_ros.io.timing.clocks import MonotonicClock, SimulatedLocalClock, SimWorld
