@@ -18,6 +18,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import numpy as np
+import numpy.typing as npt
+
 from insgps_ros.io.timing.errors import TimingError
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.timing.oscillator import OscillatorSettings, SimulatedOscillator
@@ -96,3 +99,7 @@ class SimulatedLocalClock:
     def true_at(self, local_ns: int) -> int:
         with self.lock:
             return int(self.oscillator.gps_ns(local_ns)[()])
+
+    def true_at_array(self, local_ns: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        with self.lock:
+            return self.oscillator.gps_ns(local_ns)

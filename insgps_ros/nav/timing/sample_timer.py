@@ -15,6 +15,8 @@ How t(0) and e are known depends on the wiring (``timing_mode`` of the imu_sampl
   averages down over many.
 - ``gps_sample_clock``: the sample clock itself is a GPS-locked pulse train on a PFI line (a receiver
   time pulse programmed to the sample rate) and the start trigger the 1PPS: e = 0 exactly.
+- ``software_start``: nothing wired; t(0) and e both from the read times (milliseconds: below the
+  thesis's 1 ms only with a quiet host; the fallback when no PFI line is free).
 
 The estimator is :class:`~insgps_ros.nav.timing.discipline.ClockDiscipline` over the "sample clock"
 whose reading is k T in ns (T is an integer number of ns for 640 Hz: 1 562 500 ns), so its offset is
@@ -34,8 +36,9 @@ from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.timing.discipline import ClockDiscipline, ClockEstimate, DisciplineSettings
 
 IntArray = npt.NDArray[np.int64]
-TimingMode = Literal["local_clock", "pps_start_trigger", "gps_sample_clock"]
-TIMING_MODES: tuple[TimingMode, ...] = ("local_clock", "pps_start_trigger", "gps_sample_clock")
+TimingMode = Literal["local_clock", "pps_start_trigger", "gps_sample_clock", "software_start"]
+TIMING_MODES: tuple[TimingMode, ...] = ("local_clock", "pps_start_trigger", "gps_sample_clock",
+                                        "software_start")
 
 
 def sample_period_ns(rate_hz: float) -> int:
@@ -76,9 +79,11 @@ class SampleTimer:
             initial_drift_sigma_ppb=rate_sigma_ppb, gate_sigma=6.0))
         self.rejected_reads = 0
 
-    def anchor(self, index: int, gps_ns: int) -> None:
-        """Sample ``index`` is known to be at ``gps_ns`` (the start trigger's PPS second)."""
-        self._filter.reset(index * self.period_ns, gps_ns, self.settings.anchor_sigma_ns)
+    def anchor(self, index: int, gps_ns: int, sigma_ns: float | None = None) -> None:
+        """Sample ``index`` is known to be at ``gps_ns`` (the start trigger's PPS second), to ``sigma_ns``
+        (default ``anchor_sigma_ns``)."""
+        self._filter.reset(index * self.period_ns, gps_ns,
+                           self.settings.anchor_sigma_ns if sigma_ns is None else sigma_ns)
 
     @property
     def anchored(self) -> bool:

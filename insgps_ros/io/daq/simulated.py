@@ -1,0 +1,104 @@
+"""The simulated DAQ: MotionPak volts along a simulated trajectory, on the simulated local oscillator.
+
+Its sample clock *is* the local oscillator the timebase disciplines (``timing_mode = local_clock``,
+as in the thesis: samples and PPS both on the computer's time tick), so sample k is taken at local
+reading L0 + k T and at true GPS time ``oscillator.gps_ns(L0 + k T)``; the MotionPak model is
+evaluated at those true times along the trajectory, which is what the timing error of a real system
+would do to the data. Reads are paced by the simulated world: a block is returned once its last
+sample's time has come. A reader that falls behind by more than ``buffer_s`` loses the oldest
+samples, as a DAQ FIFO would: the block after the gap says how many (``lost_samples``).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from insgps_ros.io.daq.backend import DaqBlock, SegmentStart
+from insgps_ros.io.daq.errors import DaqError
+from insgps_ros.io.timing.clocks import SimulatedLocalClock, SimWorld
+from insgps_ros.nav.imu.motionpak import MotionPakSimulator
+from insgps_ros.nav.timing.sample_timer import TimingMode, sample_period_ns
+from insgps_ros.nav.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class SimulatedDaqSettings:
+    rate_hz: float = 640.0
+    block_samples: int = 64
+    buffer_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        sample_period_ns(self.rate_hz)
+        if self.block_samples < 1 or self.buffer_s * self.rate_hz < self.block_samples:
+            raise DaqError(f"simulated DAQ: block_samples {self.block_samples} must be >= 1 and fit in "
+                           f"buffer_s {self.buffer_s} s")
+
+
+class SimulatedDaq:
+    name = "simulated"
+    simulated = True
+    timing_mode: TimingMode = "local_clock"
+
+    def __init__(self, settings: SimulatedDaqSettings, world: SimWorld, clock: SimulatedLocalClock,
+                 trajectory: Trajectory, imu: MotionPakSimulator) -> None:
+        if abs(imu.model.sample_rate_hz - settings.rate_hz) > 1e-9:
+            raise DaqError(f"simulated DAQ: rate {settings.rate_hz} Hz differs from the MotionPak model's "
+                           f"{imu.model.sample_rate_hz} Hz")
+        self.settings = settings
+        self.rate_hz = settings.rate_hz
+        self.world = world
+        self.clock = clock
+        self.trajectory = trajectory
+        self.imu = imu
+        self.period_ns = sample_period_ns(settings.rate_hz)
+        self._start_local: int | None = None
+        self._next = 0
+        self._stop = threading.Event()
+        self._restarts: list[SegmentStart] = []
+
+    def start(self) -> SegmentStart:
+        self._start_local = self.clock.now_ns()
+        self._next = 0
+        return SegmentStart(0, self._start_local)
+
+    def restarts(self) -> list[SegmentStart]:
+        out, self._restarts = self._restarts, []
+        return out
+
+    def _local(self, index: int) -> int:
+        assert self._start_local is not None
+        return self._start_local + index * self.period_ns
+
+    def read_block(self, timeout_s: float) -> DaqBlock | None:
+        if self._start_local is None:
+            raise DaqError("simulated DAQ: read_block before start")
+        n = self.settings.block_samples
+        last_true = self.clock.true_at(self._local(self._next + n - 1))
+        deadline = self.world.true_gps_ns() + round(timeout_s * 1e9 * self.world.realtime_factor)
+        if last_true > deadline:
+            self.world.sleep_until(deadline, self._stop)
+            return None
+        if not self.world.sleep_until(last_true, self._stop):
+            return None
+        now_local = self.clock.now_ns()
+        newest = (now_local - self._start_local) // self.period_ns          # last sample taken by now
+        capacity = round(self.settings.buffer_s * self.rate_hz)
+        lost = max(0, int(newest - capacity + 1 - self._next))
+        first = self._next + lost
+        idx = np.arange(first, first + n, dtype=np.int64)
+        local = self._start_local + idx * self.period_ns
+        true_ns = self.clock.true_at_array(local)
+        end_ns = self.trajectory.start_gps_ns + round(self.trajectory.duration_s * 1e9)
+        if true_ns[-1] > end_ns:
+            raise DaqError(f"simulated DAQ: the simulated trajectory ended at GPS {end_ns} ns "
+                           f"({self.trajectory.duration_s:.0f} s); run shorter or simulate longer")
+        truth = self.trajectory.sample_gps(true_ns)
+        volts = self.imu.sample_volts(true_ns, truth.omega_ib_b, truth.f_b)
+        self._next = first + n
+        return DaqBlock(0, first, volts, now_local, int(local[0]), lost)
+
+    def close(self) -> None:
+        self._stop.set()
