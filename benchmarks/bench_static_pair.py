@@ -5,11 +5,20 @@ DGPS (DD pseudorange, master at base_position.txt) and DD-Doppler velocity of th
 coordinates (truth velocity is zero), the formal sigmas and the a-posteriori variance factors
 (is the error consistent with the residuals?). Run: ``make bench BENCH=static_pair`` or
 ``.venv/bin/python benchmarks/run.py static_pair``; config/gnss.yaml as shipped.
+
+Speed: reading (GPS only) and solving (``*_seconds``) and the whole ``insgps gnss``
+command as a user runs it (``command_*``: wall and CPU seconds of the process, best of
+``COMMAND_RUNS``: the machine's two cores are shared, so the best run is the one least disturbed).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -22,9 +31,28 @@ from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, spp_solutions
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.solutions import cov_enu
+from insgps_ros.nav.gnss.types import GnssSystem
 from insgps_ros.params.gnss import load_gnss_settings
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "static_pair"
+COMMAND_RUNS = 3
+GPS_ONLY = (GnssSystem.GPS,)           # what the solvers use (and insgps gnss reads)
+BASE_ECEF = "-3817681.1213,3562839.4311,3650159.1593"    # base_position.txt in ECEF (m)
+
+
+def command_seconds(args: list[str]) -> tuple[float, float]:
+    """(wall s, CPU s) of ``insgps <args>`` in its own process, best of COMMAND_RUNS."""
+    insgps = Path(sys.executable).parent / "insgps"
+    best = (math.inf, math.inf)
+    for _ in range(COMMAND_RUNS):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run([str(insgps), *args], check=True, capture_output=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        best = min(best, (wall, cpu))
+    return round(best[0], 2), round(best[1], 2)
 
 
 def _reference(name: str) -> np.ndarray:
@@ -60,7 +88,8 @@ def run() -> dict[str, Any]:
     for name, truth in (("base", base), ("rover", rover)):
         t0 = time.perf_counter()
         stats = PipelineStats()
-        sols = list(spp_solutions(read_obs(DATA / f"{name}.obs"), store, settings.solver, iono, stats))
+        sols = list(spp_solutions(read_obs(DATA / f"{name}.obs", systems=GPS_ONLY), store, settings.solver,
+                                  iono, stats))
         rot = earth.dcm_e_l(*earth.ecef_to_geodetic(truth)[:2]).T
         pos = np.array([rot @ (s.pos_e - truth) for s in sols])
         vel = np.array([rot @ s.vel_e for s in sols if s.vel_e is not None])
@@ -74,7 +103,8 @@ def run() -> dict[str, Any]:
 
     t0 = time.perf_counter()
     stats = PipelineStats()
-    sols = list(dgps_solutions(read_obs(DATA / "rover.obs"), read_obs(DATA / "base.obs"), base, store,
+    sols = list(dgps_solutions(read_obs(DATA / "rover.obs", systems=GPS_ONLY),
+                               read_obs(DATA / "base.obs", systems=GPS_ONLY), base, store,
                                settings.solver, settings.dd, iono, stats))
     dgps = [s for s in sols if s.dgps is not None]
     pos = np.array([r_l_e @ (s.pos_e - rover) for s in dgps])
@@ -111,4 +141,14 @@ def run() -> dict[str, Any]:
     figures["ddvel_fde_exclusions"] = sum(len(s.dd_velocity.fde.excluded) for s in vel_sols
                                           if s.dd_velocity is not None)
     figures["dgps_seconds"] = round(time.perf_counter() - t0, 2)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        common = ["gnss", "--remote", str(DATA / "rover.obs"), "--nav", str(DATA / "base.nav")]
+        wall, cpu = command_seconds([*common, "--master", str(DATA / "base.obs"),
+                                     f"--master-position={BASE_ECEF}", "--out", os.path.join(tmp, "d.csv")])
+        figures["command_dgps_wall_s"], figures["command_dgps_cpu_s"] = wall, cpu
+        wall, cpu = command_seconds([*common, "--out", os.path.join(tmp, "s.csv")])
+        figures["command_spp_wall_s"], figures["command_spp_cpu_s"] = wall, cpu
+        wall, cpu = command_seconds(["--help"])
+        figures["command_startup_wall_s"], figures["command_startup_cpu_s"] = wall, cpu
     return figures

@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.nav.gnss.ephemeris import EphemerisStore
     from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, enu_sigmas, spp_solutions
     from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
-    from insgps_ros.nav.gnss.types import ReceiverRole
+    from insgps_ros.nav.gnss.types import GnssSystem, ReceiverRole
     from insgps_ros.params.gnss import load_gnss_settings
 
     mode = args.mode or ("dgps" if args.master else "spp")
@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
         if len(store) == 0:
             print(f"insgps gnss: {args.nav}: no usable GPS ephemeris", file=sys.stderr)
             return 1
-        remote = gnss_files.load_observation_epochs(args.remote, ReceiverRole.REMOTE, "remote")
+        systems = (GnssSystem.GPS,)         # what the solvers use
+        remote = gnss_files.load_observation_epochs(args.remote, ReceiverRole.REMOTE, "remote", systems)
         stats = PipelineStats()
         comments = [f"insgps gnss --mode {mode}: remote {args.remote}, nav {args.nav}"]
         if mode == "dgps":
@@ -106,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
                 master_pos = np.asarray(header_pos, dtype=np.float64)
                 source = f"header of {args.master}"
             comments.append(f"master {args.master} at ECEF {master_pos.round(4).tolist()} m ({source})")
-            master = gnss_files.load_observation_epochs(args.master, ReceiverRole.MASTER, "master")
+            master = gnss_files.load_observation_epochs(args.master, ReceiverRole.MASTER, "master", systems)
             solutions = dgps_solutions(remote, master, master_pos, store, settings.solver, settings.dd,
                                        iono, stats)
         else:

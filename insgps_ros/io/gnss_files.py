@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import importlib
 import re
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ import pyubx2
 from insgps_ros.io.errors import DataError
 from insgps_ros.io.rinex import read_nav, read_obs, read_obs_header
 from insgps_ros.io.rinex.source import open_rinex_text
-from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch, ReceiverRole
+from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch, ReceiverRole
 
 FORMATS = ("rinex_obs", "rinex_nav", "ubx", "rtcm3", "nmea", "unknown")
 _SNIFF_BYTES = 64 * 1024
@@ -131,13 +131,16 @@ def _refuse(path: Path, fmt: str, what: str) -> DataError:
     return DataError(f"{path}: format {fmt!r} holds no {what} (expected RINEX, UBX or RTCM 3)")
 
 
-def load_observation_epochs(path: str | Path, role: ReceiverRole,
-                            receiver_id: str = "") -> Iterator[ObservationEpoch]:
-    """Stream the observation epochs of a RINEX observation file or a UBX / RTCM 3 log."""
+def load_observation_epochs(path: str | Path, role: ReceiverRole, receiver_id: str = "",
+                            systems: Iterable[GnssSystem] | None = None) -> Iterator[ObservationEpoch]:
+    """Stream the observation epochs of a RINEX observation file or a UBX / RTCM 3 log.
+
+    ``systems``: decode only these systems' satellites from RINEX (None: all); logs give all.
+    """
     path = Path(path)
     fmt = sniff_format(path)
     if fmt == "rinex_obs":
-        return read_obs(path, role, receiver_id)
+        return read_obs(path, role, receiver_id, systems=systems)
     if fmt in ("ubx", "rtcm3"):
         epochs: Iterator[ObservationEpoch] = _receiver_logs(path, fmt).observation_epochs(
             path, role, receiver_id)

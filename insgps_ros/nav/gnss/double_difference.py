@@ -37,19 +37,13 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
-from insgps_ros.nav.gnss import observables
+from insgps_ros.nav.gnss import batch, observables
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-from insgps_ros.nav.gnss.propagation import (
-    SignalPath,
-    StandardAtmosphere,
-    day_of_year,
-    elevation_sigma,
-    path_from_pseudorange,
-    tropo_delay_m,
-)
+from insgps_ros.nav.gnss.propagation import StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
     SPEED_OF_LIGHT_MPS,
     FloatArray,
@@ -233,6 +227,23 @@ class ReferenceSelector:
         return self.current
 
 
+@dataclass(frozen=True)
+class ReceiverView:
+    """The satellites of one epoch pair as one receiver saw them (rows in ``keys`` order).
+
+    ``transmissions`` are the satellite states at this receiver's transmission instants;
+    ``elevation_rad`` / ``azimuth_rad`` are seen from the position the set was formed at (the
+    approximate remote position, or the master position).
+    """
+
+    transmissions: batch.Transmissions
+    elevation_rad: FloatArray
+    azimuth_rad: FloatArray
+
+    def take(self, rows: npt.NDArray[np.intp]) -> ReceiverView:
+        return ReceiverView(self.transmissions.take(rows), self.elevation_rad[rows], self.azimuth_rad[rows])
+
+
 @dataclass
 class DoubleDifferenceEpoch:
     """DD pseudoranges and range rates of one paired epoch, with what predictions need."""
@@ -242,20 +253,50 @@ class DoubleDifferenceEpoch:
     ref_prn: int
     pseudorange: DdSet
     range_rate: DdSet | None
-    remote_paths: dict[int, SignalPath]
-    master_paths: dict[int, SignalPath]
+    remote: ReceiverView
+    master: ReceiverView
     master_pos_e: FloatArray
     master_vel_e: FloatArray
     config: DdConfig
     excluded: dict[int, str] = field(default_factory=dict)   # PRN -> reason
+    _index: dict[int, int] = field(default_factory=dict, repr=False)
+    _day_of_year: float = field(default=math.nan, repr=False)
+    _master_range_m: FloatArray | None = field(default=None, repr=False)
+    _master_rate_mps: FloatArray | None = field(default=None, repr=False)
 
-    def _master_sd_range(self, prn: int) -> float:
-        """Master part of the single difference, with the satellite clock at master transmission."""
-        path = self.master_paths[prn]
-        value = path.range_m - SPEED_OF_LIGHT_MPS * path.sat.clock_bias_s
-        if self.config.apply_troposphere:
-            value += _tropo(path, self.master_pos_e, self.config, self.gps_ns)
-        return value
+    def __post_init__(self) -> None:
+        self._index = {k: i for i, k in enumerate(self.remote.transmissions.keys)}
+        self._day_of_year = day_of_year(self.gps_ns, DEFAULT_LEAP_SECONDS)
+
+    @property
+    def remote_elevation_rad(self) -> dict[int, float]:
+        return dict(zip(self.remote.transmissions.keys, self.remote.elevation_rad.tolist(), strict=True))
+
+    @property
+    def master_elevation_rad(self) -> dict[int, float]:
+        return dict(zip(self.master.transmissions.keys, self.master.elevation_rad.tolist(), strict=True))
+
+    def _rows(self, prns: Sequence[int]) -> npt.NDArray[np.intp]:
+        return np.array([self._index[p] for p in prns], dtype=np.intp)
+
+    def _master_sd_range(self) -> FloatArray:
+        """Master part of every single difference, with the satellite clock at master transmission."""
+        if self._master_range_m is None:
+            st = self.master.transmissions.states
+            rng, _ = batch.sagnac_ranges(st.pos_e, self.master_pos_e)
+            value = rng - SPEED_OF_LIGHT_MPS * st.clock_bias_s
+            if self.config.apply_troposphere:
+                value = value + _tropo(self.master.elevation_rad, self.master_pos_e, self.config,
+                                       self._day_of_year)[0]
+            self._master_range_m = value
+        return self._master_range_m
+
+    def _master_sd_rate(self) -> FloatArray:
+        if self._master_rate_mps is None:
+            st = self.master.transmissions.states
+            self._master_rate_mps, _, _ = batch.range_rates(st.pos_e, st.vel_e, self.master_pos_e,
+                                                            self.master_vel_e)
+        return self._master_rate_mps
 
     def predict_pseudorange(self, pos_r_e: FloatArray,
                             prns: Sequence[int] | None = None, ref_prn: int | None = None
@@ -265,25 +306,18 @@ class DoubleDifferenceEpoch:
         Rows follow ``self.pseudorange.prns`` unless ``prns``/``ref_prn`` are given.
         """
         ref = self.pseudorange.ref_prn if ref_prn is None else ref_prn
-        rows = self.pseudorange.prns if prns is None else tuple(prns)
-
-        def single(prn: int) -> tuple[float, FloatArray]:
-            path = self.remote_paths[prn]
-            rng, grad = observables.geometric_range(path, pos_r_e)
-            value = rng - SPEED_OF_LIGHT_MPS * path.sat.clock_bias_s
-            if self.config.apply_troposphere:
-                value += _tropo(path, pos_r_e, self.config, self.gps_ns)
-                grad = grad + _tropo_height_gradient(path, pos_r_e, self.config, self.gps_ns)
-            return value - self._master_sd_range(prn), grad
-
-        ref_v, ref_g = single(ref)
-        pred = np.empty(len(rows))
-        jac = np.empty((len(rows), 3))
-        for i, prn in enumerate(rows):
-            v, g = single(prn)
-            pred[i] = v - ref_v
-            jac[i] = g - ref_g
-        return pred, jac
+        rows = self._rows((ref, *(self.pseudorange.prns if prns is None else prns)))
+        pos = np.asarray(pos_r_e, dtype=np.float64)
+        st = self.remote.transmissions.states
+        geo = batch.geometric_ranges(st.pos_e[rows], pos)
+        value = geo.range_m - SPEED_OF_LIGHT_MPS * st.clock_bias_s[rows]
+        grad = geo.grad_e
+        if self.config.apply_troposphere:
+            tropo, up_e, rate = _tropo(self.remote.elevation_rad[rows], pos, self.config, self._day_of_year)
+            value = value + tropo
+            grad = grad + rate[:, None] * up_e[None, :]
+        sd = value - self._master_sd_range()[rows]
+        return sd[1:] - sd[0], grad[1:] - grad[0]
 
     def predict_range_rate(self, pos_r_e: FloatArray, vel_r_e: FloatArray,
                            prns: Sequence[int] | None = None, ref_prn: int | None = None
@@ -292,25 +326,15 @@ class DoubleDifferenceEpoch:
         if self.range_rate is None:
             raise NavError(f"epoch {self.gps_ns}: no DD Doppler at this epoch")
         ref = self.range_rate.ref_prn if ref_prn is None else ref_prn
-        rows = self.range_rate.prns if prns is None else tuple(prns)
-
-        def single(prn: int) -> tuple[float, FloatArray, FloatArray]:
-            rp, mp = self.remote_paths[prn], self.master_paths[prn]
-            r_rate, d_pos, d_vel = observables.range_rate(rp, pos_r_e, vel_r_e)
-            m_rate, _, _ = observables.range_rate(mp, self.master_pos_e, self.master_vel_e)
-            sat_clock = SPEED_OF_LIGHT_MPS * (rp.sat.clock_drift_sps - mp.sat.clock_drift_sps)
-            return r_rate - m_rate - sat_clock, d_pos, d_vel
-
-        ref_v, ref_p, ref_w = single(ref)
-        pred = np.empty(len(rows))
-        h_pos = np.empty((len(rows), 3))
-        h_vel = np.empty((len(rows), 3))
-        for i, prn in enumerate(rows):
-            v, p, w = single(prn)
-            pred[i] = v - ref_v
-            h_pos[i] = p - ref_p
-            h_vel[i] = w - ref_w
-        return pred, h_pos, h_vel
+        rows = self._rows((ref, *(self.range_rate.prns if prns is None else prns)))
+        st = self.remote.transmissions.states
+        rate, d_pos, d_vel = batch.range_rates(st.pos_e[rows], st.vel_e[rows],
+                                               np.asarray(pos_r_e, dtype=np.float64),
+                                               np.asarray(vel_r_e, dtype=np.float64))
+        sat_clock = SPEED_OF_LIGHT_MPS * (st.clock_drift_sps[rows]
+                                          - self.master.transmissions.states.clock_drift_sps[rows])
+        sd = rate - self._master_sd_rate()[rows] - sat_clock
+        return sd[1:] - sd[0], d_pos[1:] - d_pos[0], d_vel[1:] - d_vel[0]
 
     def without(self, prn: int, reason: str, selector_ref: int | None = None) -> DoubleDifferenceEpoch:
         """The same epoch with one satellite removed (a new reference if it was the reference)."""
@@ -320,7 +344,7 @@ class DoubleDifferenceEpoch:
         ref = self.ref_prn
         if prn == ref:
             ref = selector_ref if selector_ref in pr_sd else max(
-                pr_sd, key=lambda p: self.remote_paths[p].elevation_rad)
+                pr_sd, key=lambda p: float(self.remote.elevation_rad[self._index[p]]))
         pr = build_dd_set("pseudorange", ref, pr_sd,
                           {p: v for p, v in self.pseudorange.sd_variances.items() if p != prn})
         rr = None
@@ -329,27 +353,21 @@ class DoubleDifferenceEpoch:
             if ref in rr_sd and len(rr_sd) >= 2:
                 rr = build_dd_set("range_rate", ref, rr_sd,
                                   {p: v for p, v in self.range_rate.sd_variances.items() if p != prn})
-        return DoubleDifferenceEpoch(self.gps_ns, self.master_gps_ns, ref, pr, rr, self.remote_paths,
-                                     self.master_paths, self.master_pos_e, self.master_vel_e, self.config,
-                                     {**self.excluded, prn: reason})
+        out = DoubleDifferenceEpoch(self.gps_ns, self.master_gps_ns, ref, pr, rr, self.remote, self.master,
+                                    self.master_pos_e, self.master_vel_e, self.config,
+                                    {**self.excluded, prn: reason})
+        out._master_range_m, out._master_rate_mps = self._master_range_m, self._master_rate_mps
+        return out
 
 
-def _tropo(path: SignalPath, pos_e: FloatArray, config: DdConfig, gps_ns: int) -> float:
-    """Modelled slant troposphere at ``pos_e`` (for baselines with a height difference)."""
-    lat, _, h = earth.ecef_to_geodetic(pos_e)
-    return tropo_delay_m(lat, h, path.elevation_rad, day_of_year(gps_ns, DEFAULT_LEAP_SECONDS),
-                         config.atmosphere)
-
-
-def _tropo_height_gradient(path: SignalPath, pos_e: FloatArray, config: DdConfig, gps_ns: int) -> FloatArray:
-    """d(tropo)/d(pos_e): the delay falls with height (~3e-4 per metre at the zenith); its
-    dependence on the elevation angle (~1e-8 per metre) is left out."""
-    lat, lon, _ = earth.ecef_to_geodetic(pos_e)
-    up_e = earth.dcm_e_l(lat, lon)[:, 2]
-    step_m = 1.0
-    rate = (_tropo(path, pos_e + step_m * up_e, config, gps_ns)
-            - _tropo(path, pos_e - step_m * up_e, config, gps_ns)) / (2.0 * step_m)
-    return np.asarray(rate * up_e, dtype=np.float64)
+def _tropo(elevation_rad: FloatArray, pos_e: FloatArray, config: DdConfig,
+           day_of_yr: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Modelled slant troposphere at ``pos_e`` (for baselines with a height difference), the up
+    direction there and d(tropo)/d(height): the delay falls with height (~3e-4 per metre at the
+    zenith); its dependence on the elevation angle (~1e-8 per metre) is left out."""
+    lat, lon, h = earth.ecef_to_geodetic(pos_e)
+    delay, rate = batch.tropo_delays_with_height_rate(lat, h, elevation_rad, day_of_yr, config.atmosphere)
+    return delay, earth.dcm_e_l(lat, lon)[:, 2], rate
 
 
 def _usable(obs: SignalObservation | None) -> bool:
@@ -371,8 +389,8 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     counts = counts if counts is not None else Counter()
     rem = pair.remote.signals(GnssSystem.GPS, config.signal)
     mas = pair.master.signals(GnssSystem.GPS, config.signal)
-    remote_paths: dict[int, SignalPath] = {}
-    master_paths: dict[int, SignalPath] = {}
+    keys: list[int] = []
+    ephemerides = []
     for prn in sorted(set(rem) | set(mas)):
         r_obs, m_obs = rem.get(prn), mas.get(prn)
         if not (_usable(r_obs) and _usable(m_obs)):
@@ -383,43 +401,59 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
         if eph is None:
             counts["no valid ephemeris"] += 1
             continue
-        try:
-            rp = path_from_pseudorange(eph, pair.remote.gps_ns, r_obs.pseudorange_m, remote_pos_e)
-            mp = path_from_pseudorange(eph, pair.master.gps_ns, m_obs.pseudorange_m, master_pos_e)
-        except NavError as err:
+        if not (batch.pseudorange_plausible(r_obs.pseudorange_m)
+                and batch.pseudorange_plausible(m_obs.pseudorange_m)):
             counts["bad pseudorange"] += 1
-            log.debug("epoch %d: %s", pair.remote.gps_ns, err)
+            log.debug("epoch %d: G%02d: pseudorange out of range", pair.remote.gps_ns, prn)
             continue
-        if min(rp.elevation_rad, mp.elevation_rad) < config.elevation_mask_rad:
-            counts["below elevation mask"] += 1
-            continue
-        remote_paths[prn] = rp
-        master_paths[prn] = mp
-    if len(remote_paths) < 2:
-        raise NavError(f"epoch {pair.remote.gps_ns}: {len(remote_paths)} common satellites, "
+        keys.append(prn)
+        ephemerides.append(eph)
+    remote_pos = np.asarray(remote_pos_e, dtype=np.float64)
+    master_pos = np.asarray(master_pos_e, dtype=np.float64)
+    # both receivers' transmissions in one batch: rows 0..n-1 remote, n..2n-1 master
+    n = len(keys)
+    both = batch.transmissions_from_pseudoranges(
+        keys + keys, ephemerides + ephemerides,
+        np.array([pair.remote.gps_ns] * n + [pair.master.gps_ns] * n, dtype=np.int64),
+        [rem[k].pseudorange_m for k in keys] + [mas[k].pseudorange_m for k in keys])
+    rx_pos = np.vstack([np.broadcast_to(remote_pos, (n, 3)), np.broadcast_to(master_pos, (n, 3))])
+    _, transit = batch.sagnac_ranges(both.states.pos_e, rx_pos)
+    sat_rx_e = batch.rotate_earth(both.states.pos_e, transit)
+    views = []
+    for rows, pos in ((np.arange(n), remote_pos), (np.arange(n, 2 * n), master_pos)):
+        el, az = batch.look_angles(batch.Site.at(pos), sat_rx_e[rows])
+        views.append(ReceiverView(both.take(rows), el, az))
+    above = np.flatnonzero(np.minimum(views[0].elevation_rad, views[1].elevation_rad)
+                           >= config.elevation_mask_rad)
+    counts["below elevation mask"] += len(keys) - len(above)
+    remote_view, master_view = views[0].take(above), views[1].take(above)
+    keys = [keys[i] for i in above]
+    if len(keys) < 2:
+        raise NavError(f"epoch {pair.remote.gps_ns}: {len(keys)} common satellites, "
                        "need 2 for a double difference")
 
     pr_sd: dict[int, float] = {}
     pr_var: dict[int, float] = {}
     rr_sd: dict[int, float] = {}
     rr_var: dict[int, float] = {}
-    for prn, rp in remote_paths.items():
-        mp = master_paths[prn]
+    pr_sigma2, rr_sigma2 = (
+        batch.elevation_sigmas(remote_view.elevation_rad, floor, term) ** 2
+        + batch.elevation_sigmas(master_view.elevation_rad, floor, term) ** 2
+        for floor, term in ((config.pseudorange_sigma_floor_m, config.pseudorange_sigma_elevation_m),
+                            (config.range_rate_sigma_floor_mps, config.range_rate_sigma_elevation_mps)))
+    for i, prn in enumerate(keys):
         r_obs, m_obs = rem[prn], mas[prn]
         pr_sd[prn] = r_obs.pseudorange_m - m_obs.pseudorange_m
-        pr_var[prn] = sum(elevation_sigma(p.elevation_rad, config.pseudorange_sigma_floor_m,
-                                          config.pseudorange_sigma_elevation_m) ** 2 for p in (rp, mp))
+        pr_var[prn] = float(pr_sigma2[i])
         if math.isfinite(r_obs.doppler_hz) and math.isfinite(m_obs.doppler_hz):
             f_r = _frequency(r_obs)
             f_m = _frequency(m_obs)
             rr_sd[prn] = (observables.doppler_to_range_rate_mps(r_obs.doppler_hz, f_r)
                           - observables.doppler_to_range_rate_mps(m_obs.doppler_hz, f_m))
-            rr_var[prn] = sum(elevation_sigma(p.elevation_rad, config.range_rate_sigma_floor_mps,
-                                              config.range_rate_sigma_elevation_mps) ** 2
-                              for p in (rp, mp))
+            rr_var[prn] = float(rr_sigma2[i])
     # The reference must carry both observables when Doppler exists at all.
     candidates = set(rr_sd) if len(rr_sd) >= 2 else set(pr_sd)
-    elevations = {p: remote_paths[p].elevation_rad for p in candidates}
+    elevations = {p: float(remote_view.elevation_rad[i]) for i, p in enumerate(keys) if p in candidates}
     if selector is not None:
         ref = selector.choose(elevations)
     else:
@@ -427,8 +461,8 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     pr = build_dd_set("pseudorange", ref, pr_sd, pr_var)
     rr = build_dd_set("range_rate", ref, rr_sd, rr_var) if len(rr_sd) >= 2 and ref in rr_sd else None
     vel_m = np.zeros(3) if master_vel_e is None else np.asarray(master_vel_e, float)
-    return DoubleDifferenceEpoch(pair.remote.gps_ns, pair.master.gps_ns, ref, pr, rr, remote_paths,
-                                 master_paths, np.asarray(master_pos_e, float), vel_m, config)
+    return DoubleDifferenceEpoch(pair.remote.gps_ns, pair.master.gps_ns, ref, pr, rr, remote_view,
+                                 master_view, master_pos, vel_m, config)
 
 
 def _frequency(obs: SignalObservation) -> float:

@@ -7,9 +7,11 @@ Decisions (a user of a navigation system expects an answer at every epoch it can
 - DGPS mode: an epoch without a master epoch within ``max_pair_dt_s``, or whose double
   differences fail (fewer than 3 DDs, FDE could not restore consistency), falls back to SPP and
   is counted in ``PipelineStats.fallback_spp``; the covariance says how good each row is.
-- The approximate remote position for forming the DDs is the epoch's SPP, else the previous
-  solution, else the master position (the DD model converges from it for any baseline the
-  double differences are meant for).
+- The approximate remote position for forming the DDs is the previous solution, else the
+  epoch's SPP, else the master position (the DD model converges from it for any baseline the
+  double differences are meant for). It only sets elevations (mask, weights, reference) and the
+  starting point of the iteration, so the SPP is computed only when no earlier solution exists
+  or DGPS fails (fallback): a metre-level approximation changes the DGPS result by < 1e-6 m.
 - Epochs with no solution at all (fewer than 4 satellites, no ephemeris) are skipped and counted
   by reason; the stream goes on.
 """
@@ -120,10 +122,12 @@ def dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[Observat
     dd_counts: Counter[str] = Counter()
     for rem, mas in match_epochs(remote, master, dd.max_pair_dt_s, stats.pairing):
         stats.epochs += 1
-        spp = _spp(rem, store, solver, iono, last, stats)
+        spp: SppSolution | None = None
         solution: EpochSolution | None = None
         if mas is not None:
-            approx = spp.pos_e if spp is not None else (last if last is not None else master_pos)
+            if last is None:
+                spp = _spp(rem, store, solver, iono, None, stats)
+            approx = last if last is not None else (spp.pos_e if spp is not None else master_pos)
             try:
                 dde = form_double_differences(EpochPair(rem, mas), store, master_pos, approx, dd,
                                               selector, counts=dd_counts)
@@ -140,9 +144,12 @@ def dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[Observat
             except NavError as err:
                 stats.skipped["DGPS: " + _reason(err)] += 1
                 log.debug("epoch %d: DGPS failed: %s", rem.gps_ns, err)
-        if solution is None and spp is not None:
-            solution = _from_spp(spp)
-            stats.fallback_spp += 1
+        if solution is None:
+            if spp is None:
+                spp = _spp(rem, store, solver, iono, last, stats)
+            if spp is not None:
+                solution = _from_spp(spp)
+                stats.fallback_spp += 1
         if solution is None:
             continue
         last = solution.pos_e

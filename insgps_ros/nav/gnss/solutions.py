@@ -30,35 +30,24 @@ from dataclasses import dataclass, field
 from typing import TypeVar
 
 import numpy as np
-from scipy import stats
 
 from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
-from insgps_ros.nav.gnss import observables
+from insgps_ros.nav.gnss import batch, observables
+from insgps_ros.nav.gnss.chi_square import chi2_isf
 from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-from insgps_ros.nav.gnss.propagation import (
-    KlobucharCoefficients,
-    SignalPath,
-    StandardAtmosphere,
-    day_of_year,
-    elevation_sigma,
-    klobuchar_delay_m,
-    path_from_pseudorange,
-    repoint,
-    tropo_delay_m,
-)
+from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
     GPS_L1_HZ,
+    SPEED_OF_LIGHT_MPS,
     FloatArray,
     GnssSystem,
     ObservationEpoch,
 )
-from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS
+from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS, to_week_tow
 
 log = logging.getLogger(__name__)
-
-_NEAR_CENTRE_M = 1.0e6      # below this radius the position is not yet an Earth-surface fix
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,7 +114,7 @@ def _inv(matrix: FloatArray) -> FloatArray:
 
 
 def chi2_threshold(false_alarm_probability: float, dof: int) -> float:
-    return float(stats.chi2.ppf(1.0 - false_alarm_probability, dof))
+    return chi2_isf(false_alarm_probability, dof)
 
 
 _S = TypeVar("_S")
@@ -185,7 +174,9 @@ class SppSolution:
     dof: int
     dops: Dops
     iterations: int
-    paths: dict[int, SignalPath]
+    elevation_rad: dict[int, float]      # at the last linearisation point
+    azimuth_rad: dict[int, float]
+    transmissions: batch.Transmissions   # the satellites used, at transmission
     vel_e: FloatArray | None = None
     clock_drift_mps: float = math.nan
     vel_cov_e: FloatArray | None = None
@@ -195,63 +186,59 @@ class SppSolution:
     skipped: Counter[str] = field(default_factory=Counter)
 
 
-def _atmosphere_m(path: SignalPath, pos_e: FloatArray, gps_ns: int, config: SolverConfig,
-                  iono: KlobucharCoefficients) -> float:
-    if float(np.linalg.norm(pos_e)) < _NEAR_CENTRE_M:
-        return 0.0
-    lat, lon, h = earth.ecef_to_geodetic(pos_e)
-    delay = 0.0
+def _atmosphere_m(site: batch.Site, el: FloatArray, az: FloatArray, gps_ns: int, config: SolverConfig,
+                  iono: KlobucharCoefficients) -> FloatArray:
+    """Modelled ionosphere + troposphere (m) of every satellite seen from ``site``."""
+    delay = np.zeros(len(el))
+    if site.near_centre:
+        return delay
     if config.apply_ionosphere:
-        delay += klobuchar_delay_m(iono, lat, lon, path.elevation_rad, path.azimuth_rad, gps_ns)
+        delay += batch.klobuchar_delays(iono, site.lat_rad, site.lon_rad, el, az, to_week_tow(gps_ns)[1])
     if config.apply_troposphere:
-        delay += tropo_delay_m(lat, h, path.elevation_rad, day_of_year(gps_ns, DEFAULT_LEAP_SECONDS),
-                               config.atmosphere, config.tropo_mapping)
+        delay += batch.tropo_delays(site.lat_rad, site.height_m, el,
+                                    day_of_year(gps_ns, DEFAULT_LEAP_SECONDS), config.atmosphere,
+                                    config.tropo_mapping)
     return delay
 
 
-def _spp_once(epoch: ObservationEpoch, base_paths: dict[int, SignalPath], pseudoranges: dict[int, float],
+def _spp_once(epoch: ObservationEpoch, sats: batch.Transmissions, pseudoranges: FloatArray,
               excluded: frozenset[int], config: SolverConfig, iono: KlobucharCoefficients,
               initial_e: FloatArray) -> SppSolution:
     x = np.zeros(4)
     x[:3] = initial_e
-    paths: dict[int, SignalPath] = {}
-    used: list[int] = []
+    keep = np.array([k not in excluded for k in sats.keys], dtype=bool)
+    pos_tx = sats.states.pos_e
+    sat_clock_m = SPEED_OF_LIGHT_MPS * sats.states.clock_bias_s
     h = np.zeros((0, 4))
     w = np.zeros(0)
     resid = np.zeros(0)
+    rows = np.zeros(0, dtype=np.intp)
+    el = az = np.zeros(0)
+    dx = np.zeros(4)
     for iteration in range(1, config.max_iterations + 1):  # noqa: B007 -- reported below
-        near_centre = float(np.linalg.norm(x[:3])) < _NEAR_CENTRE_M
-        rows: list[FloatArray] = []
-        res: list[float] = []
-        wts: list[float] = []
-        used = []
-        for prn, base in base_paths.items():
-            if prn in excluded:
-                continue
-            path = repoint(base, x[:3])
-            if not near_centre and path.elevation_rad < config.elevation_mask_rad:
-                continue
-            pred, grad = observables.predicted_pseudorange_m(
-                path, x[:3], x[3], _atmosphere_m(path, x[:3], epoch.gps_ns, config, iono))
-            sigma = elevation_sigma(path.elevation_rad, config.pseudorange_sigma_floor_m,
-                                    config.pseudorange_sigma_elevation_m)
-            rows.append(np.append(grad, 1.0))
-            res.append(pseudoranges[prn] - pred)
-            wts.append(1.0 / sigma**2)
-            paths[prn] = path
-            used.append(prn)
-        if len(used) < 4:
-            raise NavError(f"epoch {epoch.gps_ns}: {len(used)} satellites above the mask, SPP needs 4")
-        h = np.array(rows)
-        w = np.array(wts)
-        resid = np.array(res)
+        site = batch.Site.at(x[:3])
+        geo = batch.geometric_ranges(pos_tx, x[:3])
+        el_all, az_all = batch.look_angles(site, geo.sat_pos_e)
+        use = keep if site.near_centre else keep & (el_all >= config.elevation_mask_rad)
+        rows = np.flatnonzero(use)
+        if len(rows) < 4:
+            raise NavError(f"epoch {epoch.gps_ns}: {len(rows)} satellites above the mask, SPP needs 4")
+        el, az = el_all[rows], az_all[rows]
+        pred = (geo.range_m[rows] + x[3] - sat_clock_m[rows]
+                + _atmosphere_m(site, el, az, epoch.gps_ns, config, iono))
+        sigma = batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
+                                       config.pseudorange_sigma_elevation_m)
+        h = np.hstack([geo.grad_e[rows], np.ones((len(rows), 1))])
+        resid = pseudoranges[rows] - pred
+        w = 1.0 / sigma**2
         normal = h.T @ (h * w[:, None])
         try:
             dx = np.linalg.solve(normal, h.T @ (w * resid))
         except np.linalg.LinAlgError as err:
-            raise NavError(f"epoch {epoch.gps_ns}: singular SPP geometry with {used}") from err
+            raise NavError(f"epoch {epoch.gps_ns}: singular SPP geometry with "
+                           f"{[sats.keys[i] for i in rows]}") from err
         x += dx
-        if float(np.linalg.norm(dx[:3])) < config.convergence_m and not near_centre:
+        if float(np.linalg.norm(dx[:3])) < config.convergence_m and not site.near_centre:
             break
     else:
         raise NavError(f"epoch {epoch.gps_ns}: SPP did not converge in {config.max_iterations} iterations")
@@ -259,10 +246,12 @@ def _spp_once(epoch: ObservationEpoch, base_paths: dict[int, SignalPath], pseudo
     resid = resid - h @ dx
     cov = _inv(h.T @ (h * w[:, None]))
     q = _inv(h.T @ h)
-    return SppSolution(epoch.gps_ns, x[:3].copy(), float(x[3]), cov, tuple(used),
+    used = tuple(sats.keys[i] for i in rows)
+    return SppSolution(epoch.gps_ns, x[:3].copy(), float(x[3]), cov, used,
                        dict(zip(used, resid.tolist(), strict=True)), float(resid @ (w * resid)),
                        len(used) - 4, _dops_from_cofactor(q, x[:3]), iteration,
-                       {p: paths[p] for p in used})
+                       dict(zip(used, el.tolist(), strict=True)), dict(zip(used, az.tolist(), strict=True)),
+                       sats.take(rows))
 
 
 def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config: SolverConfig,
@@ -276,8 +265,9 @@ def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config
     iono = iono or config.klobuchar_default
     initial = np.zeros(3) if initial_pos_e is None else np.asarray(initial_pos_e, float)
     skipped: Counter[str] = Counter()
-    base_paths: dict[int, SignalPath] = {}
-    pseudoranges: dict[int, float] = {}
+    keys: list[int] = []
+    ephemerides = []
+    pseudoranges: list[float] = []
     for prn, obs in epoch.signals(GnssSystem.GPS, config.signal).items():
         if not math.isfinite(obs.pseudorange_m):
             skipped["no pseudorange"] += 1
@@ -286,27 +276,28 @@ def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config
         if eph is None:
             skipped["no valid ephemeris"] += 1
             continue
-        try:
-            base_paths[prn] = path_from_pseudorange(eph, epoch.gps_ns, obs.pseudorange_m, initial)
-        except NavError as err:
+        if not batch.pseudorange_plausible(obs.pseudorange_m):
             skipped["bad pseudorange"] += 1
-            log.debug("epoch %d: %s", epoch.gps_ns, err)
+            log.debug("epoch %d: G%02d: pseudorange %r m out of range", epoch.gps_ns, prn, obs.pseudorange_m)
             continue
-        pseudoranges[prn] = obs.pseudorange_m
-    if len(base_paths) < 4:
-        raise NavError(f"epoch {epoch.gps_ns}: {len(base_paths)} GPS satellites with ephemeris and "
+        keys.append(prn)
+        ephemerides.append(eph)
+        pseudoranges.append(obs.pseudorange_m)
+    if len(keys) < 4:
+        raise NavError(f"epoch {epoch.gps_ns}: {len(keys)} GPS satellites with ephemeris and "
                        f"pseudorange ({dict(skipped)}), SPP needs 4")
+    sats = batch.transmissions_from_pseudoranges(keys, ephemerides, epoch.gps_ns, pseudoranges)
+    pr = np.array(pseudoranges)
 
     start = [initial]
 
     def solve(excluded: frozenset[int]) -> tuple[SppSolution, float, int]:
-        sol = _spp_once(epoch, base_paths, pseudoranges, excluded, config, iono, start[0])
+        sol = _spp_once(epoch, sats, pr, excluded, config, iono, start[0])
         if not excluded:
             start[0] = sol.pos_e      # exclusion trials start from the full solution
         return sol, sol.test_statistic, sol.dof
 
-    sol, report = _with_fde(solve, sorted(base_paths), config.false_alarm_probability,
-                            config.max_exclusions)
+    sol, report = _with_fde(solve, sorted(keys), config.false_alarm_probability, config.max_exclusions)
     sol.fde = report
     sol.skipped = skipped
     if with_velocity:
@@ -328,21 +319,23 @@ def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverCo
             rates[prn] = observables.doppler_to_range_rate_mps(o.doppler_hz, freq)
     if len(rates) < 4:
         raise NavError(f"epoch {epoch.gps_ns}: {len(rates)} Dopplers, velocity needs 4")
+    tx = sol.transmissions
+    index = {k: i for i, k in enumerate(tx.keys)}
+    st = tx.states
+    rate_all, _, d_vel_all = batch.range_rates(st.pos_e, st.vel_e, sol.pos_e, np.zeros(3))
+    pred_all = rate_all - SPEED_OF_LIGHT_MPS * st.clock_drift_sps
+    el_all = np.array([sol.elevation_rad[k] for k in tx.keys])
+    sigma_all = batch.elevation_sigmas(el_all, config.range_rate_sigma_floor_mps,
+                                       config.range_rate_sigma_elevation_mps)
 
     def solve(excluded: frozenset[int]) -> tuple[_VelSolution, float, int]:
         used = [p for p in rates if p not in excluded]
         if len(used) < 4:
             raise NavError("fewer than 4 Dopplers")
-        rows, res, wts = [], [], []
-        for prn in used:
-            path = sol.paths[prn]
-            pred, _, d_vel = observables.predicted_range_rate_mps(path, sol.pos_e, np.zeros(3), 0.0)
-            rows.append(np.append(d_vel, 1.0))
-            res.append(rates[prn] - pred)
-            sigma = elevation_sigma(path.elevation_rad, config.range_rate_sigma_floor_mps,
-                                    config.range_rate_sigma_elevation_mps)
-            wts.append(1.0 / sigma**2)
-        h, y, w = np.array(rows), np.array(res), np.array(wts)
+        rows = np.array([index[p] for p in used], dtype=np.intp)
+        h = np.hstack([d_vel_all[rows], np.ones((len(rows), 1))])
+        y = np.array([rates[p] for p in used]) - pred_all[rows]
+        w = 1.0 / sigma_all[rows] ** 2
         cov = _inv(h.T @ (h * w[:, None]))
         x = cov @ (h.T @ (w * y))      # the model is linear in (v_r, c dT_r')
         r = y - h @ x
