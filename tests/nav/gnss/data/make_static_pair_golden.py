@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from insgps_ros.io.gnss_config import load_gnss_settings
+
 from insgps_ros.io.rinex import read_nav_file, read_obs
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.pipeline import dgps_solutions, spp_solutions
