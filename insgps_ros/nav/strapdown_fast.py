@@ -125,8 +125,9 @@ def _qmul(p: FloatArray, q: FloatArray, out: FloatArray) -> None:
 
 @_jit
 def _run(pos0: FloatArray, vel0: FloatArray, q0: FloatArray, prev_w0: FloatArray, prev_f0: FloatArray,
-         omega: FloatArray, f: FloatArray, dt: float, coning: bool,
+         omega: FloatArray, f: FloatArray, dt_steps: FloatArray, coning: bool,
          pos_out: FloatArray, vel_out: FloatArray, q_out: FloatArray) -> None:
+    """The loop of :func:`insgps_ros.nav.strapdown.step` over rows; step k lasts dt_steps[k] s."""
     n = omega.shape[0]
     pos = pos0.copy()
     vel = vel0.copy()
@@ -138,8 +139,12 @@ def _run(pos0: FloatArray, vel0: FloatArray, q0: FloatArray, prev_w0: FloatArray
     tmp = np.empty(4)
     g = np.empty(3)
     c = np.empty((3, 3))
-    _rotvec_quat(0.0, 0.0, -W_IE * dt, qe)
+    last_dt = -1.0
     for k in range(n):
+        dt = dt_steps[k]
+        if dt != last_dt:
+            _rotvec_quat(0.0, 0.0, -W_IE * dt, qe)
+            last_dt = dt
         tx, ty, tz = omega[k, 0] * dt, omega[k, 1] * dt, omega[k, 2] * dt
         vx, vy, vz = f[k, 0] * dt, f[k, 1] * dt, f[k, 2] * dt
         if coning:
@@ -215,6 +220,24 @@ def run(pos_e: FloatArray, vel_e: FloatArray, q_e_b: FloatArray, prev_omega: Flo
     q_out = np.empty((n, 4))
     _run(np.asarray(pos_e, dtype=np.float64), np.asarray(vel_e, dtype=np.float64),
               np.asarray(q_e_b, dtype=np.float64), np.asarray(prev_omega, dtype=np.float64),
-              np.asarray(prev_f, dtype=np.float64), omega, f, float(dt_s), bool(coning),
+              np.asarray(prev_f, dtype=np.float64), omega, f, np.full(n, float(dt_s)), bool(coning),
               pos_out, vel_out, q_out)
+    return pos_out, vel_out, q_out
+
+
+def run_steps(pos_e: FloatArray, vel_e: FloatArray, q_e_b: FloatArray, prev_omega: FloatArray,
+              prev_f: FloatArray, omega: FloatArray, f: FloatArray, dt_s: FloatArray,
+              coning: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Like :func:`run` with a length per step (s): partial first/last intervals, e.g. to reach a
+    GPS epoch between two 64 Hz rows. Same arithmetic as :func:`insgps_ros.nav.strapdown.step`."""
+    omega = np.ascontiguousarray(omega, dtype=np.float64).reshape(-1, 3)
+    f = np.ascontiguousarray(f, dtype=np.float64).reshape(-1, 3)
+    dt = np.ascontiguousarray(dt_s, dtype=np.float64).reshape(-1)
+    n = len(omega)
+    pos_out = np.empty((n, 3))
+    vel_out = np.empty((n, 3))
+    q_out = np.empty((n, 4))
+    _run(np.asarray(pos_e, dtype=np.float64), np.asarray(vel_e, dtype=np.float64),
+         np.asarray(q_e_b, dtype=np.float64), np.asarray(prev_omega, dtype=np.float64),
+         np.asarray(prev_f, dtype=np.float64), omega, f, dt, bool(coning), pos_out, vel_out, q_out)
     return pos_out, vel_out, q_out

@@ -26,6 +26,7 @@ from insgps_ros.nav.gpstime import from_week_tow, to_week_tow
 COLUMNS = ("gps_week", "gps_tow_s", "lat_deg", "lon_deg", "height_m", "vel_e_mps", "vel_n_mps",
            "vel_u_mps", "roll_deg", "pitch_deg", "heading_deg")
 VALUE_COLUMNS = COLUMNS[2:]
+_NUMERIC = frozenset([*COLUMNS, "num_sats"])
 
 
 @dataclass
@@ -92,6 +93,8 @@ def iter_rows(path: Path) -> Iterator[tuple[int, int, dict[str, float]]]:
                 raise DataError(f"{path}:{lineno}: {len(cells)} cells, header has {len(header)}")
             row: dict[str, float] = {}
             for name, cell in zip(header, cells, strict=True):
+                if name not in _NUMERIC and not name.startswith("sd_"):
+                    continue          # extra columns (e.g. the outputs' "solution" label) are ignored
                 cell = cell.strip()
                 try:
                     row[name] = float(cell) if cell else math.nan

@@ -1,0 +1,58 @@
+# Integration filter (insgps_ros/nav/filter/, thesis §5.2-5.3, chapters 6-7). ROS 2 params-file format;
+# units in the key names. Read by insgps_ros/io/ekf_params.py (every key required; a missing or
+# out-of-range key is refused naming this file, the key and the value).
+# Where the defaults come from: insgps_ros/nav/filter/config.py.
+ekf:
+  ros__parameters:
+    # process noise: white noise of the 64 Hz rates (config/motionpak.yaml, from the §2.3 static scatter)
+    gyro_noise_dps_per_rthz: 0.0075
+    accel_noise_ug_per_rthz: 60.0
+    # residual sensor errors after compensation (§3.2.3: 10 deg/h, 1 mg) as first-order Gauss-Markov
+    gyro_drift_sigma_dph: 10.0
+    gyro_drift_time_constant_s: 1800.0
+    accel_bias_sigma_mg: 1.0
+    accel_bias_time_constant_s: 1800.0
+    # receiver clock (single-receiver mode), TCXO: white frequency h0 and random-walk frequency h-2
+    clock_h0_s: 2.0e-19
+    clock_h_minus2_per_s: 2.0e-20
+    # initial uncertainty
+    initial_position_sigma_m: 3.0
+    initial_velocity_sigma_mps: 0.3
+    initial_tilt_sigma_deg: 1.0
+    initial_heading_sigma_deg: 30.0          # heading not known yet (the GSF aligns it)
+    heading_from_track_sigma_deg: 5.0        # heading from the GPS track (sideslip, crab)
+    moving_tilt_sigma_deg: 2.0               # levelling while moving (acceleration / g)
+    levelling_max_s: 60.0                    # eq. 3.6 over at most this much of the first static period
+    initial_clock_sigma_m: 1.0e+5
+    initial_clock_drift_sigma_mps: 100.0
+    # measurements
+    lever_arm_m: [0.0, 0.0, 0.0]             # GPS antenna from the IMU, body x right, y forward, z up
+    dd_pseudorange_sigma_scale: 1.0          # times the DD covariance of config/gnss.yaml
+    dd_range_rate_sigma_scale: 1.0
+    pseudorange_sigma_m: 3.0                 # undifferenced: broadcast orbit/clock/atmosphere left
+    range_rate_sigma_mps: 0.05
+    heading_sigma_floor_deg: 0.05            # dual antenna
+    position_sigma_floor_m: 0.02             # loosely coupled receiver fixes
+    velocity_sigma_floor_mps: 0.01
+    # eq. 5.20 innovation gate per measurement type, sigmas
+    gate_dd_pseudorange_sigma: 3.0
+    gate_dd_range_rate_sigma: 3.0
+    gate_pseudorange_sigma: 3.0
+    gate_range_rate_sigma: 3.0
+    gate_heading_sigma: 3.0
+    gate_position_sigma: 3.0
+    gate_velocity_sigma: 3.0
+    max_propagation_interval_s: 1.0          # covariance stored at least this often (smoother)
+    rejected_epochs_before_reset: 5          # all rows rejected this often in a row: reset from GNSS
+    # moving-base heading alignment: Gaussian-sum bank of heading hypotheses (yaw_gsf.py)
+    gsf_enabled: true
+    gsf_models: 8
+    gsf_converged_sigma_deg: 3.0
+    gsf_reset_margin_sigma: 3.0
+    gsf_min_reset_difference_deg: 10.0
+    gsf_velocity_sigma_floor_mps: 0.1
+    gsf_tilt_sigma_deg: 0.5
+    gsf_min_speed_mps: 2.0
+    # post-mission
+    second_pass: true                        # re-run from the start once the heading is aligned
+    smoother: true                           # Rauch-Tung-Striebel over the whole run

@@ -1,0 +1,312 @@
+"""``insgps process``: post-mission INS/GPS integration (forward filter + RTS smoother).
+
+    insgps process --remote R --nav N [--master M --master-position X,Y,Z] --imu IMU.csv
+                   [--heading H.csv] [--lever-arm X,Y,Z] [--imu-calibration FILE] [--config DIR]
+                   [--reference TRUTH.csv] --out DIR
+
+R and M are RINEX 2/3 observation files or UBX / RTCM 3 logs, N broadcast navigation (RINEX or a
+log with ephemerides), IMU.csv the DESIGN.md IMU layout (engineering units or volts), H.csv the
+dual-antenna heading layout. Without ``--master`` the remote is processed single-receiver
+(undifferenced pseudorange and Doppler with clock states). The lever arm is the antenna's offset
+from the IMU in body axes (x right, y forward, z up), metres; it overrides ``lever_arm_m`` of
+ekf.yaml. ``--config DIR`` takes ekf.yaml, gnss.yaml, compensation.yaml, alignment.yaml,
+strapdown.yaml and motionpak.yaml from DIR where present (the shipped ones otherwise).
+
+Writes DIR/solution.csv (forward filter + smoother: the best post-mission answer), DIR/forward.csv
+(the forward filter alone: what the live system would have had), both in the trajectory layout
+with ``solution``, ``num_sats`` and ``sd_`` columns on the 1/64 s GPS-time grid, and DIR/report.md
+(inputs, counters, and with ``--reference`` the thesis-style error tables and the NEES). Files are
+written under temporary names and renamed at the end: a failed run leaves no result-looking file.
+Negative coordinates work as ``--master-position -1640342.3,...`` and ``--master-position=...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+NAME = "process"
+HELP = "post-mission INS/GPS: forward filter + RTS smoother to solution.csv, forward.csv, report.md"
+log = logging.getLogger("insgps.process")
+
+
+def _triplet(text: str) -> tuple[float, float, float]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(
+            f"expected X,Y,Z (three comma-separated numbers in metres), got {text!r}"
+        )
+    try:
+        x, y, z = (float(p) for p in parts)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"not a number in {text!r}: {err}") from err
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise argparse.ArgumentTypeError(f"{text!r}: not finite")
+    return x, y, z
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from insgps_ros.cli.gnss import ecef_triplet
+
+    parser.add_argument("--remote", required=True, type=Path, help="remote (vehicle) GNSS observations")
+    parser.add_argument("--nav", required=True, type=Path, help="broadcast navigation (GPS ephemerides)")
+    parser.add_argument("--master", type=Path, help="master (base) observations: DD mode")
+    parser.add_argument(
+        "--master-position",
+        type=ecef_triplet,
+        metavar="X,Y,Z",
+        help="master ECEF position, m (default: the master file's header position)",
+    )
+    parser.add_argument("--imu", required=True, type=Path, help="IMU CSV (engineering units or volts)")
+    parser.add_argument("--heading", type=Path, help="dual-antenna heading CSV")
+    parser.add_argument(
+        "--lever-arm",
+        type=_triplet,
+        metavar="X,Y,Z",
+        help="GPS antenna from the IMU in body axes (x right, y forward, z up), m",
+    )
+    parser.add_argument(
+        "--imu-calibration",
+        type=Path,
+        metavar="FILE",
+        help="calibration of this IMU unit (compensation file); required for volts",
+    )
+    parser.add_argument("--config", type=Path, metavar="DIR", help="folder with the parameter files")
+    parser.add_argument("--reference", type=Path, help="reference trajectory CSV for the report's tables")
+    parser.add_argument("--out", required=True, type=Path, help="output folder")
+
+
+def _config_file(folder: Path | None, name: str) -> Path | None:
+    if folder is None:
+        return None
+    p = folder / name
+    return p if p.exists() else None
+
+
+def _progress(total_ns: int, start_ns: int) -> Any:
+    if not sys.stderr.isatty():
+        return None, None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None, None
+    bar = tqdm(total=round(total_ns / 1e9), unit="s", desc="insgps process", leave=False)
+    state = {"done": 0}
+
+    def update(t_ns: int) -> None:
+        done = round((t_ns - start_ns) / 1e9)
+        if done > state["done"]:
+            bar.update(done - state["done"])
+            state["done"] = done
+
+    return update, bar
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import numpy as np
+
+    from insgps_ros.io import imu_params
+    from insgps_ros.io.ekf_params import load_ekf_settings
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.io.gnss_config import load_gnss_settings
+    from insgps_ros.io.heading_csv import read_heading_csv
+    from insgps_ros.io.process_inputs import check_lever_arm, load_gnss, load_imu
+    from insgps_ros.io.solution_csv import write_solution
+    from insgps_ros.nav.errors import NavError
+    from insgps_ros.nav.filter import process as pr
+
+    t_start = time.perf_counter()
+    try:
+        if args.config is not None and not args.config.is_dir():
+            raise DataError(f"--config {args.config}: not a folder")
+        if args.master_position is not None and args.master is None:
+            raise DataError("--master-position given without --master")
+        ekf = load_ekf_settings(_config_file(args.config, "ekf.yaml"))
+        fcfg = ekf.filter
+        if args.lever_arm is not None:
+            fcfg = dataclasses.replace(fcfg, lever_arm_b_m=check_lever_arm(args.lever_arm))
+        gnss_settings = load_gnss_settings(_config_file(args.config, "gnss.yaml"))
+        alignment = imu_params.load_alignment(_config_file(args.config, "alignment.yaml"))
+        strapdown = imu_params.load_strapdown(_config_file(args.config, "strapdown.yaml"))
+        imu = load_imu(args.imu, args.imu_calibration, args.config)
+        master_pos = (
+            None if args.master_position is None else np.array(args.master_position, dtype=np.float64)
+        )
+        gnss, master_note = load_gnss(args.remote, args.nav, args.master, master_pos, gnss_settings)
+        headings = read_heading_csv(args.heading) if args.heading is not None else []
+        reference = _load_reference(args.reference) if args.reference is not None else None
+        args.out.mkdir(parents=True, exist_ok=True)
+        options = pr.ProcessOptions(
+            filter=fcfg,
+            alignment=alignment,
+            strapdown=strapdown,
+            levelling_max_s=ekf.levelling_max_s,
+            moving_tilt_sigma_rad=ekf.moving_tilt_sigma_rad,
+            use_gsf=ekf.gsf_enabled,
+            second_pass=ekf.second_pass,
+            smooth=ekf.smoother,
+        )
+        progress, bar = _progress(imu.rows.end_ns - imu.rows.start_ns, imu.rows.start_ns)
+        t_read = time.perf_counter()
+        try:
+            result = pr.process(imu.rows, options, gnss, headings=headings, progress=progress)
+        finally:
+            if bar is not None:
+                bar.close()
+        t_proc = time.perf_counter()
+        comments = [
+            f"insgps process: remote {args.remote}, nav {args.nav}; {master_note}",
+            f"IMU {args.imu} ({imu.units}, {imu.rate_hz:g} Hz); calibration: {imu.calibration}",
+            f"lever arm {fcfg.lever_arm_b_m.tolist()} m (body x right, y forward, z up); "
+            f"heading {args.heading or 'none'}",
+            "rows on the 1/64 s GPS-time grid; IMU point; heading clockwise from North",
+        ]
+        write_solution(args.out / "forward.csv", result.forward, [*comments, "forward filter alone"])
+        best = result.smoothed if result.smoothed is not None else result.forward
+        write_solution(
+            args.out / "solution.csv",
+            best,
+            [
+                *comments,
+                "forward filter + Rauch-Tung-Striebel smoother"
+                if result.smoothed is not None
+                else "forward filter (smoother off in ekf.yaml)",
+            ],
+        )
+        t_write = time.perf_counter()
+        timing = {"read_s": t_read - t_start, "process_s": t_proc - t_read, "write_s": t_write - t_proc}
+        report = _report(args, result, imu, master_note, reference, timing)
+        _write_text(args.out / "report.md", report)
+    except (DataError, NavError, OSError) as err:
+        print(f"insgps process: {err}", file=sys.stderr)
+        return 1
+    span = (result.forward.gps_ns[-1] - result.forward.gps_ns[0]) / 1e9 if len(result.forward) else 0.0
+    wall = time.perf_counter() - t_start
+    print(
+        f"insgps process: {len(best)} rows over {span:.0f} s ({result.mode}) -> {args.out}/solution.csv, "
+        f"forward.csv, report.md in {wall:.1f} s ({span / max(wall, 1e-9):.0f}x real time)"
+    )
+    return 0
+
+
+def _write_text(path: Path, text: str) -> None:
+    import os
+
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _load_reference(path: Path) -> Any:
+    import numpy as np
+
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.io.trajectory_csv import read_trajectory
+    from insgps_ros.nav.filter.evaluation import Reference
+
+    t = read_trajectory(path)
+    if len(t) < 2:
+        raise DataError(f"{path}: fewer than two reference rows")
+    d2r = math.pi / 180.0
+    v = t.values
+    bad = [c for c in ("lat_deg", "lon_deg", "height_m") if not np.all(np.isfinite(v[c]))]
+    if bad:
+        raise DataError(f"{path}: empty or non-finite values in {bad}")
+    return Reference(
+        t.gps_ns,
+        v["lat_deg"] * d2r,
+        v["lon_deg"] * d2r,
+        v["height_m"],
+        np.stack([v["vel_e_mps"], v["vel_n_mps"], v["vel_u_mps"]], axis=1),
+        v["roll_deg"] * d2r,
+        v["pitch_deg"] * d2r,
+        v["heading_deg"] * d2r,
+    )
+
+
+def _report(
+    args: argparse.Namespace,
+    result: Any,
+    imu: Any,
+    master_note: str,
+    reference: Any,
+    timing: dict[str, float],
+) -> str:
+    from insgps_ros.nav.errors import NavError
+    from insgps_ros.nav.filter import evaluation as ev
+
+    st = result.final.engine.counters
+    lines = [
+        "# insgps process report",
+        "",
+        f"- remote `{args.remote}`, navigation `{args.nav}`; {master_note}",
+        f"- IMU `{args.imu}`: {imu.units}, {imu.rate_hz:g} Hz, {imu.samples} samples; calibration: "
+        f"{imu.calibration}",
+        f"- heading `{args.heading}`" if args.heading else "- no dual-antenna heading",
+        f"- mode: {result.mode}; rows: {len(result.forward)} forward, "
+        f"{len(result.smoothed) if result.smoothed is not None else 0} smoothed",
+        f"- time: read {timing['read_s']:.2f} s, filter + smoother {timing['process_s']:.2f} s, "
+        f"write {timing['write_s']:.2f} s",
+        "",
+        "## Counters (final pass)",
+        "",
+        "```",
+        json.dumps(
+            {
+                "events": dict(result.final.stats),
+                "first pass": dict(result.first.stats),
+                "updates": st.updates,
+                "rows offered": st.offered_rows,
+                "rows rejected by the gate": st.rejected_rows,
+                "satellites rejected (blunder attribution)": st.rejected_sources,
+            },
+            indent=1,
+        ),
+        "```",
+        "",
+    ]
+    if result.first.aligned_ns is not None and not result.first.aligned_at_start:
+        lines += [
+            f"Heading aligned after {(result.first.aligned_ns - result.first.start_ns) / 1e9:.1f} s "
+            f"(sigma {math.degrees(result.first.aligned_sigma_rad):.2f} deg); the smoothed solution comes "
+            "from a second pass started with that heading carried back.",
+            "",
+        ]
+    if reference is not None:
+        for name, sol in (
+            ("smoothed (solution.csv)", result.smoothed),
+            ("forward (forward.csv)", result.forward),
+        ):
+            if sol is None:
+                continue
+            err = ev.errors(sol, reference)
+            tab = ev.table(err)
+            lines += [
+                f"## Errors against `{args.reference}`: {name}, {tab.n} rows",
+                "",
+                ev.markdown_tables(tab, digits=4),
+                f"max: position {tab.pos_max.round(4).tolist()} m, "
+                f"attitude {tab.att_max.round(4).tolist()} deg",
+                "",
+            ]
+            try:
+                c = ev.nees(sol, err)
+                lines += [
+                    f"NEES (9 navigation states, {c.epochs} epochs at 1 Hz): "
+                    f"{100 * c.share_in_band:.1f} % inside the 95 % band [{c.band[0]:.2f}, {c.band[1]:.2f}], "
+                    f"{100 * c.share_below_upper:.1f} % below "
+                    f"its upper bound; mean {c.mean_nees:.2f} (9 expected); by block (3 dof): "
+                    + ", ".join(f"{k} {100 * v:.0f} %" for k, v in c.share_in_band_by_block.items()),
+                    "",
+                ]
+            except NavError as exc:
+                lines += [f"NEES not computed: {exc}", ""]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,215 @@
+"""Kalman measurement update (eqs. 5.5-5.7 in Joseph form) with the innovation gate of eq. 5.20.
+
+A :class:`MeasurementSet` holds the innovations z = observed - predicted (eqs. 5.14, 5.15), the
+design matrix H (dz/d error state), the full measurement covariance R and, for measurements that
+share error sources (double differences share the reference satellite), a fault matrix: column s
+is the effect on the rows of a unit blunder of source s (satellite s). Gate, per measurement type:
+
+1. eq. 5.20 on every row: |z_i| <= k sqrt(S_ii), S = H P H^T + R, k the type's gate (sigmas);
+2. when a row fails, the blunder is attributed to one source with Baarda's w-test,
+   w_s = f_s^T S^-1 z / sqrt(f_s^T S^-1 f_s), the largest |w_s| wins; that source is removed by
+   projecting the rows onto the complement of f_s (for a satellite: its DD row is dropped; for
+   the reference satellite: the set is re-referenced to another satellite, the other
+   satellites' rows are kept), and the test is repeated. A 50 m blunder on the reference therefore
+   costs one satellite, not the epoch. Rows without a fault matrix are dropped one at a time
+   (largest normalized innovation first).
+
+The update is then one batch over the accepted rows with their full covariance (Joseph form,
+P = (I - K H) P (I - K H)^T + K R K^T, symmetrized). Innovations, their covariance, the normalized
+innovations and the normalized distance z^T S^-1 z are kept in the :class:`UpdateResult`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import scipy.linalg
+
+from insgps_ros.nav.errors import NavError
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class MeasurementSet:
+    """Linearized measurements of one type at one epoch: z = H dx + v, v ~ N(0, R)."""
+
+    kind: str
+    gps_ns: int
+    z: FloatArray
+    h: FloatArray
+    r: FloatArray
+    labels: tuple[str, ...]
+    faults: FloatArray | None = None  # (rows, sources)
+    sources: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.z)
+        if self.h.shape[0] != n or self.r.shape != (n, n) or len(self.labels) != n:
+            raise NavError(
+                f"{self.kind} at GPS ns {self.gps_ns}: inconsistent shapes z {self.z.shape}, "
+                f"H {self.h.shape}, R {self.r.shape}, {len(self.labels)} labels"
+            )
+        if self.faults is not None and self.faults.shape != (n, len(self.sources)):
+            raise NavError(
+                f"{self.kind}: fault matrix {self.faults.shape} does not match {n} rows and "
+                f"{len(self.sources)} sources"
+            )
+        if not (np.all(np.isfinite(self.z)) and np.all(np.isfinite(self.h)) and np.all(np.isfinite(self.r))):
+            raise NavError(f"{self.kind} at GPS ns {self.gps_ns}: non-finite innovation, H or R")
+
+    def __len__(self) -> int:
+        return len(self.z)
+
+    def project(self, t: FloatArray, labels: tuple[str, ...], keep_sources: list[int]) -> MeasurementSet:
+        faults = None if self.faults is None else (t @ self.faults)[:, keep_sources]
+        return MeasurementSet(
+            self.kind,
+            self.gps_ns,
+            t @ self.z,
+            t @ self.h,
+            t @ self.r @ t.T,
+            labels,
+            faults,
+            tuple(self.sources[i] for i in keep_sources),
+        )
+
+
+@dataclass
+class UpdateResult:
+    """What one update did (diagnostics, tests, the report)."""
+
+    kind: str
+    gps_ns: int
+    labels: tuple[str, ...]  # accepted rows
+    z: FloatArray  # accepted innovations
+    s: FloatArray  # their covariance H P H^T + R
+    normalized: FloatArray  # z_i / sqrt(S_ii)
+    nis: float  # z^T S^-1 z of the accepted rows
+    rejected_sources: list[str] = field(default_factory=list)
+    rejected_rows: list[str] = field(default_factory=list)
+    offered_rows: int = 0
+    dx: FloatArray | None = None
+
+    @property
+    def accepted_rows(self) -> int:
+        return len(self.z)
+
+
+def innovation_covariance(p: FloatArray, m: MeasurementSet) -> FloatArray:
+    s: FloatArray = m.h @ p @ m.h.T + m.r
+    return 0.5 * (s + s.T)
+
+
+def _without_source(m: MeasurementSet, s: int) -> MeasurementSet | None:
+    """Project out source ``s`` (a column of the fault matrix); None when no row is left."""
+    assert m.faults is not None
+    f = m.faults[:, s]
+    touched = np.flatnonzero(np.abs(f) > 0.0)
+    keep = [i for i in range(len(m.sources)) if i != s]
+    if len(touched) == 0:
+        return m.project(np.eye(len(m)), m.labels, keep)
+    if len(touched) == 1:
+        rows = [i for i in range(len(m)) if i != touched[0]]
+        if not rows:
+            return None
+        return m.project(np.eye(len(m))[rows], tuple(m.labels[i] for i in rows), keep)
+    if len(touched) < 2:
+        return None
+    # a source in several rows (the reference satellite): difference the rows against one of them
+    pivot = int(touched[0])
+    rows = [i for i in range(len(m)) if i != pivot]
+    t = np.zeros((len(rows), len(m)))
+    for r, i in enumerate(rows):
+        t[r, i] = 1.0
+        t[r, pivot] = -f[i] / f[pivot]
+    new_ref = m.labels[pivot].split("-")[0]
+    labels = tuple(f"{m.labels[i].split('-')[0]}-{new_ref}" if abs(f[i]) > 0 else m.labels[i] for i in rows)
+    if len(rows) == 0:
+        return None
+    return m.project(t, labels, keep)
+
+
+def gate(
+    p: FloatArray, m: MeasurementSet, k_sigma: float
+) -> tuple[MeasurementSet | None, list[str], list[str]]:
+    """Eq. 5.20 with blunder attribution (module docstring).
+
+    Returns (accepted set or None, rejected sources, rejected row labels).
+    """
+    rejected_sources: list[str] = []
+    rejected_rows: list[str] = []
+    cur: MeasurementSet | None = m
+    while cur is not None and len(cur):
+        s = innovation_covariance(p, cur)
+        norm = cur.z / np.sqrt(np.diag(s))
+        fails = np.abs(norm) > k_sigma
+        if not np.any(fails):
+            return cur, rejected_sources, rejected_rows
+        if cur.faults is not None and cur.faults.shape[1] > 0:
+            sinv_z = np.linalg.solve(s, cur.z)
+            sinv_f = np.linalg.solve(s, cur.faults)
+            num = cur.faults.T @ sinv_z
+            den = np.einsum("ij,ij->j", cur.faults, sinv_f)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w = np.where(den > 0.0, np.abs(num) / np.sqrt(den), 0.0)
+            worst = int(np.argmax(w))
+            rejected_sources.append(cur.sources[worst])
+            before = set(cur.labels)
+            cur = _without_source(cur, worst)
+            after = set() if cur is None else set(cur.labels)
+            rejected_rows.extend(sorted(before - after))
+        else:
+            worst = int(np.argmax(np.abs(norm)))
+            rejected_rows.append(cur.labels[worst])
+            rows = [i for i in range(len(cur)) if i != worst]
+            cur = (
+                None
+                if not rows
+                else cur.project(np.eye(len(cur))[rows], tuple(cur.labels[i] for i in rows), [])
+            )
+    return None, rejected_sources, rejected_rows
+
+
+def joseph_update(p: FloatArray, m: MeasurementSet) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(dx, P+, S) of the update from a zero prior error state (closed-loop filter)."""
+    s = innovation_covariance(p, m)
+    try:
+        cho = scipy.linalg.cho_factor(s)
+    except np.linalg.LinAlgError as err:
+        raise NavError(f"{m.kind} at GPS ns {m.gps_ns}: innovation covariance not positive definite") from err
+    k = scipy.linalg.cho_solve(cho, m.h @ p).T
+    dx = k @ m.z
+    i_kh = np.eye(p.shape[0]) - k @ m.h
+    p_new = i_kh @ p @ i_kh.T + k @ m.r @ k.T
+    return dx, 0.5 * (p_new + p_new.T), s
+
+
+def update(p: FloatArray, m: MeasurementSet, k_sigma: float) -> tuple[FloatArray, FloatArray, UpdateResult]:
+    """Gate then update. Returns (dx, P+, result); dx is zero and P unchanged when nothing passed."""
+    accepted, bad_sources, bad_rows = gate(p, m, k_sigma)
+    if accepted is None or len(accepted) == 0:
+        res = UpdateResult(
+            m.kind,
+            m.gps_ns,
+            (),
+            np.empty(0),
+            np.empty((0, 0)),
+            np.empty(0),
+            math.nan,
+            bad_sources,
+            bad_rows,
+            len(m),
+        )
+        return np.zeros(p.shape[0]), p, res
+    dx, p_new, s = joseph_update(p, accepted)
+    norm = accepted.z / np.sqrt(np.diag(s))
+    nis = float(accepted.z @ np.linalg.solve(s, accepted.z))
+    res = UpdateResult(
+        m.kind, m.gps_ns, accepted.labels, accepted.z, s, norm, nis, bad_sources, bad_rows, len(m), dx
+    )
+    return dx, p_new, res

@@ -1,0 +1,192 @@
+"""Forward / smoothed trajectories on the output grid, with standard deviations (DESIGN.md layout).
+
+Output rows are on the exact 1/64 s GPS-time grid (what reference and truth files use), not at the
+mechanization's own times: those are the ends of the compensation intervals minus the low-pass
+delay (12.668 ms for the shipped filter), off the grid. Grid values are interpolated between the
+two nominal states around each grid time: position by cubic Hermite with the velocities
+(error ~ jerk dt^3 / 384, < 1e-6 m for a van), velocity linearly (~ jerk dt^2 / 8, < 1e-4 m/s),
+attitude by slerp. At an update epoch the nominal exists before and after the correction at the
+same time; a grid time before the epoch uses "before", at or after it "after".
+
+Smoothed rows: the forward nominal corrected by the smoothed error interpolated within its segment
+(:mod:`.smoother`). Standard deviations: the covariance interpolated linearly within the segment
+(forward: from P+_k to P-_{k+1}; smoothed: Ps_k to Ps at the segment end), then rotated to ENU
+for position and velocity and mapped to roll/pitch/heading with the Jacobians of eq. 3.3 (below).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from insgps_ros.nav import earth
+from insgps_ros.nav.attitude import (
+    quat_conj,
+    quat_mult,
+    quat_normalize,
+    quat_to_dcm,
+    quat_to_rotvec,
+    rotvec_to_quat,
+)
+from insgps_ros.nav.errors import NavError
+from insgps_ros.nav.filter import states as ix
+from insgps_ros.nav.filter.record import EpochArrays, Trajectory
+from insgps_ros.nav.filter.smoother import Smoothed
+from insgps_ros.nav.strapdown import to_geodetic
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+GRID_NS = 15_625_000  # 1/64 s
+
+
+@dataclass
+class Solution:
+    """Rows of the trajectory layout (SI / rad inside) with modes, satellite counts and sigmas."""
+
+    gps_ns: IntArray
+    lat_rad: FloatArray
+    lon_rad: FloatArray
+    height_m: FloatArray
+    vel_enu: FloatArray
+    roll_rad: FloatArray
+    pitch_rad: FloatArray
+    heading_rad: FloatArray
+    mode: npt.NDArray[np.str_]
+    num_sats: IntArray
+    sd_enu_m: FloatArray  # east, north, up
+    sd_vel_enu: FloatArray
+    sd_att_rad: FloatArray  # roll, pitch, heading
+    pos_e: FloatArray
+    vel_e: FloatArray
+    q_e_b: FloatArray
+    p_nav: FloatArray  # 9 x 9 covariance of position, velocity, misalignment (e frame)
+
+    def __len__(self) -> int:
+        return len(self.gps_ns)
+
+
+def grid_times(first_ns: int, last_ns: int, step_ns: int = GRID_NS) -> IntArray:
+    start = -(-first_ns // step_ns) * step_ns
+    stop = (last_ns // step_ns) * step_ns
+    if stop < start:
+        return np.empty(0, np.int64)
+    return np.arange(start, stop + 1, step_ns, dtype=np.int64)
+
+
+def corrected(
+    traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The nominal corrected by the (interpolated) smoothed error; the nominal itself without it."""
+    if smoothed is None:
+        return traj.pos_e, traj.vel_e, traj.q_e_b
+    err = segment_interpolate(traj.gps_ns, traj.segment, epochs.gps_ns, smoothed.s, smoothed.end)
+    pos = traj.pos_e - err[:, ix.POS]
+    vel = traj.vel_e - err[:, ix.VEL]
+    q = quat_normalize(quat_mult(rotvec_to_quat(-err[:, ix.ATT]), traj.q_e_b))
+    return pos, vel, q
+
+
+def _fraction(t: IntArray, seg: IntArray, epoch_ns: IntArray) -> FloatArray:
+    t0 = epoch_ns[seg]
+    nxt = np.minimum(seg + 1, len(epoch_ns) - 1)
+    span = (epoch_ns[nxt] - t0).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = np.where(span > 0, (t - t0) / span, 0.0)
+    return np.clip(a, 0.0, 1.0)
+
+
+def segment_interpolate(
+    t: IntArray, seg: IntArray, epoch_ns: IntArray, start: FloatArray, end: FloatArray
+) -> FloatArray:
+    a = _fraction(t, seg, epoch_ns)
+    shape = (-1,) + (1,) * (start.ndim - 1)
+    out: FloatArray = (1.0 - a).reshape(shape) * start[seg] + a.reshape(shape) * end[seg]
+    return out
+
+
+def _attitude_jacobian(dcm_l_b: FloatArray) -> FloatArray:
+    """d(roll, pitch, heading) / d psi_l for C_b^l(computed) = (I + [psi_l x]) C_b^l (eq. 3.3)."""
+    c = dcm_l_b
+    j = np.zeros((len(c), 3, 3))
+    rp = c[:, 2, 0] ** 2 + c[:, 2, 2] ** 2
+    j[:, 0, 0] = (-c[:, 2, 2] * c[:, 1, 0] + c[:, 2, 0] * c[:, 1, 2]) / rp
+    j[:, 0, 1] = (c[:, 2, 2] * c[:, 0, 0] - c[:, 2, 0] * c[:, 0, 2]) / rp
+    cos_pitch = np.sqrt(rp)
+    j[:, 1, 0] = c[:, 1, 1] / cos_pitch
+    j[:, 1, 1] = -c[:, 0, 1] / cos_pitch
+    hh = c[:, 0, 1] ** 2 + c[:, 1, 1] ** 2
+    j[:, 2, 0] = c[:, 0, 1] * c[:, 2, 1] / hh
+    j[:, 2, 1] = c[:, 1, 1] * c[:, 2, 1] / hh
+    j[:, 2, 2] = -1.0
+    return j
+
+
+def on_grid(
+    traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None = None, grid: IntArray | None = None
+) -> Solution:
+    """Interpolate the (smoothed) trajectory to the output grid (module docstring)."""
+    if len(traj) < 2:
+        raise NavError("output: fewer than two navigation states")
+    pos, vel, q = corrected(traj, epochs, smoothed)
+    t = traj.gps_ns
+    g = grid_times(int(t[0]), int(t[-1])) if grid is None else np.asarray(grid, dtype=np.int64)
+    g = g[(g >= t[0]) & (g <= t[-1])]
+    j = np.clip(np.searchsorted(t, g, side="right") - 1, 0, len(t) - 2)
+    j1 = j + 1
+    h = (t[j1] - t[j]).astype(np.float64) / 1e9
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = np.where(h > 0, (g - t[j]) / 1e9 / np.where(h > 0, h, 1.0), 0.0)
+    a = np.clip(a, 0.0, 1.0)
+    a1 = a[:, None]
+    h1 = h[:, None]
+    # cubic Hermite for position (values and derivatives at both ends)
+    h00 = 2 * a1**3 - 3 * a1**2 + 1
+    h10 = a1**3 - 2 * a1**2 + a1
+    h01 = -2 * a1**3 + 3 * a1**2
+    h11 = a1**3 - a1**2
+    pos_g = h00 * pos[j] + h10 * h1 * vel[j] + h01 * pos[j1] + h11 * h1 * vel[j1]
+    vel_g = (1.0 - a1) * vel[j] + a1 * vel[j1]
+    rel = quat_to_rotvec(quat_mult(quat_conj(q[j]), q[j1]))
+    q_g = quat_normalize(quat_mult(q[j], rotvec_to_quat(rel * a1)))
+    seg = traj.segment[j]
+    seg = np.where(g >= t[j1], traj.segment[j1], seg)
+    geo = to_geodetic(pos_g, vel_g, q_g)
+
+    if smoothed is None:
+        p_start, p_end = epochs.p_post, np.concatenate([epochs.p_prior[1:], epochs.p_post[-1:]])
+    else:
+        p_start, p_end = smoothed.p, smoothed.p_end
+    nav = np.r_[ix.POS, ix.VEL, ix.ATT]
+    p9_start = p_start[:, nav][:, :, nav]
+    p9_end = p_end[:, nav][:, :, nav]
+    p9 = segment_interpolate(g, seg, epochs.gps_ns, p9_start, p9_end)
+    r = earth.dcm_e_l_array(geo.lat_rad, geo.lon_rad)  # C_l^e per row
+    rt = np.swapaxes(r, 1, 2)
+    pos_l = rt @ p9[:, 0:3, 0:3] @ r
+    vel_l = rt @ p9[:, 3:6, 3:6] @ r
+    att_l = rt @ p9[:, 6:9, 6:9] @ r
+    jac = _attitude_jacobian(rt @ quat_to_dcm(q_g))
+    att_e = jac @ att_l @ np.swapaxes(jac, 1, 2)
+    diag = np.s_[:, [0, 1, 2], [0, 1, 2]]
+    modes = np.array(epochs.mode, dtype=np.str_)[seg]
+    return Solution(
+        g,
+        geo.lat_rad,
+        geo.lon_rad,
+        geo.height_m,
+        geo.vel_l,
+        geo.roll_rad,
+        geo.pitch_rad,
+        geo.heading_rad,
+        modes,
+        epochs.num_sats[seg].astype(np.int64),
+        np.sqrt(np.maximum(pos_l[diag], 0.0)),
+        np.sqrt(np.maximum(vel_l[diag], 0.0)),
+        np.sqrt(np.maximum(att_e[diag], 0.0)),
+        pos_g,
+        vel_g,
+        q_g,
+        p9,
+    )
