@@ -113,15 +113,15 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from insgps_ros.io import imu_params
-    from insgps_ros.io.ekf_params import load_ekf_settings
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.gnss_config import load_gnss_settings
     from insgps_ros.io.heading_csv import read_heading_csv
     from insgps_ros.io.process_inputs import check_lever_arm, load_gnss, load_imu
     from insgps_ros.io.solution_csv import write_solution
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.filter import process as pr
+    from insgps_ros.params import imu as imu_params
+    from insgps_ros.params.ekf import load_ekf_settings
+    from insgps_ros.params.gnss import load_gnss_settings
 
     t_start = time.perf_counter()
     try:
@@ -209,7 +209,7 @@ def _load_reference(path: Path) -> Any:
     import numpy as np
 
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.trajectory_csv import read_trajectory
+    from insgps_ros.io.trajectory.csv import read_trajectory
     from insgps_ros.nav.filter.evaluation import Reference
 
     t = read_trajectory(path)

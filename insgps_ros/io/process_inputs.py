@@ -22,11 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from insgps_ros.io import gnss_files, imu_params
-from insgps_ros.io.config import ConfigError
+from insgps_ros.io import gnss_files
 from insgps_ros.io.errors import DataError
-from insgps_ros.io.gnss_config import GnssSettings
-from insgps_ros.io.imu_csv import ImuBlock, read_imu_csv
+from insgps_ros.io.imu.csv import ImuBlock, read_imu_csv
 from insgps_ros.io.rinex import read_nav_file
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter import measurements as meas
@@ -37,6 +35,9 @@ from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.types import ReceiverRole
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.imu.compensation import ImuCompensator, LowpassDesign, SensorCompensation
+from insgps_ros.params import imu as imu_params
+from insgps_ros.params.gnss import GnssSettings
+from insgps_ros.params.spec import ConfigError
 
 log = logging.getLogger(__name__)
 OUTPUT_RATE_HZ = 64.0

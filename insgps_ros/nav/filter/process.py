@@ -57,6 +57,7 @@ from insgps_ros.nav.filter.engine import ImuRows, InsEngine, Steps, initial_cova
 from insgps_ros.nav.filter.kalman import MeasurementSet, UpdateResult
 from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord
 from insgps_ros.nav.filter.yaw_gsf import GsfSettings, YawGsf
+from insgps_ros.nav.gnss import batch
 from insgps_ros.nav.gnss.double_difference import (
     DdConfig,
     DoubleDifferenceEpoch,
@@ -214,8 +215,8 @@ class GnssSource:
                     self.selector,
                     counts=self.dd_counts,
                 )
-                rx = int(np.median([p.rx_gps_ns for p in dd.remote_paths.values()]))
-                prepared = PreparedEpoch(rem.gps_ns, rx, dd=dd, num_sats=len(dd.remote_paths))
+                rx = reception_time_ns(dd, approx_pos_e)
+                prepared = PreparedEpoch(rem.gps_ns, rx, dd=dd, num_sats=len(dd.remote.transmissions))
             except NavError as err:
                 self.stats["epoch: no double differences"] += 1
                 log.debug("epoch %d: %s", rem.gps_ns, err)
@@ -239,6 +240,15 @@ class GnssSource:
 
 
 # -- helpers ---------------------------------------------------------------------------------------
+
+def reception_time_ns(dd: DoubleDifferenceEpoch, remote_pos_e: FloatArray) -> int:
+    """True reception time of the remote epoch: transmission time (dated by the pseudorange on the
+    satellite clock, corrected to GPS time) plus the light time to ``remote_pos_e``; median over
+    the satellites (module docstring)."""
+    st = dd.remote.transmissions.states
+    geo = batch.geometric_ranges(st.pos_e, np.asarray(remote_pos_e, dtype=np.float64))
+    return int(np.median(st.gps_ns + np.round(geo.transit_s * NS_PER_S).astype(np.int64)))
+
 
 
 def _heading_of_state(state: StrapdownState) -> float:

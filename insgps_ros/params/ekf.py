@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from insgps_ros.io.config import ConfigError, ParamSpec, default_config, load_params
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter.config import SPEED_OF_LIGHT_MPS, FilterConfig
+from insgps_ros.params.spec import ConfigError, ParamSpec, default_config, load_params
 
 NODE = "ekf"
 D2R = math.pi / 180.0

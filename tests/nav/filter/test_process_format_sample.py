@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insgps_ros.io.trajectory_csv import read_trajectory
+from insgps_ros.io.trajectory.csv import read_trajectory
 from insgps_ros.nav import earth
 
 MASTER = "-1640342.2869,-3667321.4890,4938626.0607"
