@@ -33,5 +33,7 @@ float64 sample_rate_hz              # nominal sample rate (640 Hz for the Motion
 uint8 units
 uint32 status
 uint32 num_samples
+uint64 lost_samples                 # samples lost right before this block (first_sample_index jumped)
+float64 time_sigma_ns               # 1-sigma of the sample times (the clock model's, at this block)
 float64[] samples                   # row-major, num_samples x NUM_CHANNELS
 int64[] sample_gps_time_ns          # empty, or one GPS time (ns) per sample

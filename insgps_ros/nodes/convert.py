@@ -1,0 +1,299 @@
+"""Core types <-> ROS messages: the one place where fields are copied across the boundary.
+
+Field by field, no arithmetic beyond units the messages name (DESIGN.md: no navigation math in the
+nodes). Times: every ``header.stamp`` is the time of validity in GPS time converted to ROS time
+(UTC, ``leap_seconds`` from config or the receiver). Missing observables are ``nan`` in the core and
+"flag not set" in the messages.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from insgps_msgs.msg import ClockModel, DualAntennaHeading, GpsEphemeris, ObservationEpoch, RawImuBlock
+from insgps_msgs.msg import SatelliteObservation as SatMsg
+from sensor_msgs.msg import NavSatFix, NavSatStatus, TimeReference
+
+from insgps_ros.io.daq.tagger import TaggedBlock
+from insgps_ros.io.receivers.types import FixType, ReceiverFix
+from insgps_ros.nav import earth
+from insgps_ros.nav.gnss import types as gt
+from insgps_ros.nav.gpstime import NS_PER_S, from_unix_ns, to_unix_ns
+from insgps_ros.nav.timing.discipline import ClockEstimate
+from insgps_ros.nav.timing.timebase import ClockStatus
+
+
+# ------------------------------------------------------------------ time
+def stamp(gps_ns: int, leap_seconds: int) -> Time:
+    """GPS ns -> ROS time (UTC)."""
+    sec, nsec = divmod(to_unix_ns(int(gps_ns), leap_seconds), NS_PER_S)
+    return Time(sec=int(sec), nanosec=int(nsec))
+
+
+def stamp_from_unix_ns(unix_ns: int) -> Time:
+    sec, nsec = divmod(int(unix_ns), NS_PER_S)
+    return Time(sec=int(sec), nanosec=int(nsec))
+
+
+def gps_ns_of(time: Any, leap_seconds: int) -> int:
+    """ROS time (UTC) -> GPS ns."""
+    return from_unix_ns(int(time.sec) * NS_PER_S + int(time.nanosec), leap_seconds)
+
+
+# ------------------------------------------------------------------ clock
+def clock_model(estimate: ClockEstimate, status: ClockStatus, counts: Mapping[str, int],
+                leap_seconds: int, frame_id: str = "gps_time") -> ClockModel:
+    msg = ClockModel()
+    msg.header.stamp = stamp(estimate.gps_ns(estimate.reference_local_ns), leap_seconds)
+    msg.header.frame_id = frame_id
+    msg.status = int(status)
+    msg.reference_local_ns = int(estimate.reference_local_ns)
+    msg.offset_ns = int(estimate.offset_ns + round(estimate.offset_residual_ns))
+    msg.drift_ppb = float(estimate.drift_ppb)
+    msg.offset_sigma_ns = estimate.offset_sigma_ns
+    msg.drift_sigma_ppb = estimate.drift_sigma_ppb
+    msg.offset_drift_covariance_ns_ppb = float(estimate.covariance[0, 1])
+    msg.white_frequency_noise_ns2_per_s = float(estimate.q_wf)
+    msg.frequency_random_walk_ppb2_per_s = float(estimate.q_rwf)
+    msg.leap_seconds = int(leap_seconds)
+    msg.pps_count = int(counts.get("pps_accepted", 0))
+    msg.pps_missed = int(counts.get("pps_missed", 0))
+    return msg
+
+
+def clock_estimate(msg: Any) -> ClockEstimate:
+    cov = np.array([[msg.offset_sigma_ns**2, msg.offset_drift_covariance_ns_ppb],
+                    [msg.offset_drift_covariance_ns_ppb, msg.drift_sigma_ppb**2]])
+    return ClockEstimate(int(msg.reference_local_ns), int(msg.offset_ns), 0.0, float(msg.drift_ppb), cov,
+                         float(msg.white_frequency_noise_ns2_per_s),
+                         float(msg.frequency_random_walk_ppb2_per_s))
+
+
+def time_reference(edge_gps_ns: int, edge_system_unix_ns: int, leap_seconds: int, source: str
+                   ) -> TimeReference:
+    """sensor_msgs/TimeReference of one PPS edge: header.stamp = the host's system clock at the edge,
+    time_ref = the edge's GPS time (as UTC) — the pair a user compares the host clock with."""
+    msg = TimeReference()
+    msg.header.stamp = stamp_from_unix_ns(edge_system_unix_ns)
+    msg.header.frame_id = "pps"
+    msg.time_ref = stamp(edge_gps_ns, leap_seconds)
+    msg.source = source
+    return msg
+
+
+# ------------------------------------------------------------------ IMU samples
+def raw_imu_block(block: TaggedBlock, rate_hz: float, leap_seconds: int, frame_id: str = "imu",
+                  units: int = RawImuBlock.UNITS_VOLTS) -> RawImuBlock:
+    msg = RawImuBlock()
+    msg.header.stamp = stamp(block.first_gps_ns, leap_seconds)
+    msg.header.frame_id = frame_id
+    msg.sequence = int(block.sequence)
+    msg.first_sample_index = int(block.first_sample_index)
+    msg.first_sample_gps_time_ns = int(block.first_gps_ns)
+    msg.sample_rate_hz = float(rate_hz)
+    msg.units = units
+    msg.status = int(block.status)
+    msg.num_samples = block.num_samples
+    msg.lost_samples = int(block.lost_samples)
+    msg.time_sigma_ns = float(block.time_sigma_ns)
+    msg.samples = np.ascontiguousarray(block.samples, dtype=np.float64).ravel()
+    if block.sample_gps_ns is not None:
+        msg.sample_gps_time_ns = np.asarray(block.sample_gps_ns, dtype=np.int64)
+    return msg
+
+
+def raw_imu_samples(msg: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(gps_ns per sample, samples (n, 7)) of a RawImuBlock, without copying the samples."""
+    n = int(msg.num_samples)
+    samples = np.frombuffer(msg.samples, dtype=np.float64).reshape(n, RawImuBlock.NUM_CHANNELS) \
+        if n else np.empty((0, RawImuBlock.NUM_CHANNELS))
+    if len(msg.sample_gps_time_ns):
+        times = np.frombuffer(msg.sample_gps_time_ns, dtype=np.int64)
+    else:
+        period = NS_PER_S / msg.sample_rate_hz
+        times = msg.first_sample_gps_time_ns + np.rint(np.arange(n) * period).astype(np.int64)
+    return times, samples
+
+
+# ------------------------------------------------------------------ GNSS
+_FLAG_P = SatMsg.FLAG_PSEUDORANGE_VALID
+_FLAG_L = SatMsg.FLAG_CARRIER_VALID
+_FLAG_D = SatMsg.FLAG_DOPPLER_VALID
+
+
+def _finite(value: float) -> bool:
+    return value is not None and math.isfinite(value)
+
+
+def _zero_nan(value: float) -> float:
+    return float(value) if _finite(value) else 0.0
+
+
+def observation_epoch(epoch: gt.ObservationEpoch, leap_seconds: int) -> ObservationEpoch:
+    msg = ObservationEpoch()
+    msg.header.stamp = stamp(epoch.gps_ns, leap_seconds)
+    msg.header.frame_id = epoch.receiver_id
+    msg.role = int(epoch.role)
+    msg.receiver_id = epoch.receiver_id
+    msg.gps_time_ns = int(epoch.gps_ns)
+    msg.receiver_clock_bias_s = _zero_nan(epoch.receiver_clock_bias_s)
+    msg.clock_bias_applied = bool(epoch.clock_bias_applied)
+    msg.epoch_flag = int(epoch.epoch_flag)
+    if epoch.station_position_e_m is not None:
+        x, y, z = (float(v) for v in epoch.station_position_e_m)
+        msg.station_position_e_m.x, msg.station_position_e_m.y, msg.station_position_e_m.z = x, y, z
+    out = []
+    for o in epoch.observations:
+        s = SatMsg()
+        s.system, s.prn, s.signal = int(o.system), int(o.prn), o.signal
+        s.frequency_hz = _zero_nan(o.frequency_hz)
+        s.pseudorange_m = _zero_nan(o.pseudorange_m)
+        s.carrier_phase_cycles = _zero_nan(o.carrier_phase_cycles)
+        s.doppler_hz = _zero_nan(o.doppler_hz)
+        s.cn0_dbhz = _zero_nan(o.cn0_dbhz)
+        s.lock_time_s = _zero_nan(o.lock_time_s)
+        s.pseudorange_sigma_m = _zero_nan(o.pseudorange_sigma_m)
+        s.carrier_phase_sigma_cycles = _zero_nan(o.carrier_phase_sigma_cycles)
+        s.doppler_sigma_hz = _zero_nan(o.doppler_sigma_hz)
+        s.flags = ((_FLAG_P if _finite(o.pseudorange_m) else 0)
+                   | (_FLAG_L if _finite(o.carrier_phase_cycles) else 0)
+                   | (_FLAG_D if _finite(o.doppler_hz) else 0)
+                   | (SatMsg.FLAG_HALF_CYCLE_RESOLVED if o.half_cycle_resolved else 0)
+                   | (SatMsg.FLAG_CYCLE_SLIP if o.cycle_slip else 0))
+        out.append(s)
+    msg.observations = out
+    return msg
+
+
+def _nan_zero(value: float) -> float:
+    return float(value) if value != 0.0 else math.nan
+
+
+def observation_epoch_core(msg: Any) -> gt.ObservationEpoch:
+    obs = []
+    for s in msg.observations:
+        flags = int(s.flags)
+        obs.append(gt.SignalObservation(
+            system=gt.GnssSystem(int(s.system)), prn=int(s.prn), signal=str(s.signal),
+            pseudorange_m=float(s.pseudorange_m) if flags & _FLAG_P else math.nan,
+            carrier_phase_cycles=float(s.carrier_phase_cycles) if flags & _FLAG_L else math.nan,
+            doppler_hz=float(s.doppler_hz) if flags & _FLAG_D else math.nan,
+            cn0_dbhz=_nan_zero(s.cn0_dbhz), lock_time_s=float(s.lock_time_s),
+            frequency_hz=_nan_zero(s.frequency_hz), cycle_slip=bool(flags & SatMsg.FLAG_CYCLE_SLIP),
+            half_cycle_resolved=bool(flags & SatMsg.FLAG_HALF_CYCLE_RESOLVED),
+            pseudorange_sigma_m=_nan_zero(s.pseudorange_sigma_m),
+            carrier_phase_sigma_cycles=_nan_zero(s.carrier_phase_sigma_cycles),
+            doppler_sigma_hz=_nan_zero(s.doppler_sigma_hz)))
+    p = msg.station_position_e_m
+    station = np.array([p.x, p.y, p.z]) if (p.x, p.y, p.z) != (0.0, 0.0, 0.0) else None
+    return gt.ObservationEpoch(
+        gps_ns=int(msg.gps_time_ns), observations=obs, receiver_id=str(msg.receiver_id),
+        role=gt.ReceiverRole(int(msg.role)), epoch_flag=int(msg.epoch_flag),
+        receiver_clock_bias_s=float(msg.receiver_clock_bias_s),
+        clock_bias_applied=bool(msg.clock_bias_applied),
+        station_position_e_m=station)
+
+
+_EPH_FIELDS = ("prn", "week", "toe_s", "toc_s", "sqrt_a_sqrtm", "eccentricity", "i0_rad", "omega0_rad",
+               "omega_rad", "m0_rad", "delta_n_radps", "idot_radps", "omega_dot_radps", "cuc_rad",
+               "cus_rad", "crc_m", "crs_m", "cic_rad", "cis_rad", "af0_s", "af1_sps", "af2_sps2", "tgd_s",
+               "iode", "iodc", "health", "ura_m", "fit_interval_h")
+
+
+def gps_ephemeris(eph: gt.GpsEphemeris, received_gps_ns: int, leap_seconds: int) -> GpsEphemeris:
+    msg = GpsEphemeris()
+    msg.header.stamp = stamp(received_gps_ns, leap_seconds)
+    for name in _EPH_FIELDS:
+        value = getattr(eph, name)
+        setattr(msg, name, type(getattr(msg, name))(value))
+    msg.transmission_time_s = float(eph.transmission_tow_s)
+    return msg
+
+
+def gps_ephemeris_core(msg: Any) -> gt.GpsEphemeris:
+    values = {name: getattr(msg, name) for name in _EPH_FIELDS}
+    return gt.GpsEphemeris(**values, transmission_tow_s=float(msg.transmission_time_s))
+
+
+def dual_antenna_heading(h: gt.AntennaHeading, leap_seconds: int) -> DualAntennaHeading:
+    msg = DualAntennaHeading()
+    msg.header.stamp = stamp(h.gps_ns, leap_seconds)
+    msg.header.frame_id = h.receiver_id
+    msg.receiver_id = h.receiver_id
+    msg.gps_time_ns = int(h.gps_ns)
+    msg.heading_rad = float(h.heading_rad)
+    msg.pitch_rad = _zero_nan(h.pitch_rad)
+    msg.heading_sigma_rad = _zero_nan(h.heading_sigma_rad)
+    msg.pitch_sigma_rad = _zero_nan(h.pitch_sigma_rad)
+    msg.baseline_length_m = _zero_nan(h.baseline_length_m)
+    e, n, u = (_zero_nan(v) for v in h.baseline_enu_m)
+    msg.baseline_enu_m.x, msg.baseline_enu_m.y, msg.baseline_enu_m.z = e, n, u
+    msg.flags = ((DualAntennaHeading.FLAG_HEADING_VALID if _finite(h.heading_rad) else 0)
+                 | (DualAntennaHeading.FLAG_PITCH_VALID if _finite(h.pitch_rad) else 0)
+                 | (DualAntennaHeading.FLAG_CARRIER_FIXED if h.carrier_fixed else 0))
+    return msg
+
+
+def dual_antenna_heading_core(msg: Any) -> gt.AntennaHeading:
+    flags = int(msg.flags)
+    return gt.AntennaHeading(
+        gps_ns=int(msg.gps_time_ns), heading_rad=float(msg.heading_rad),
+        pitch_rad=float(msg.pitch_rad) if flags & DualAntennaHeading.FLAG_PITCH_VALID else math.nan,
+        heading_sigma_rad=_nan_zero(msg.heading_sigma_rad), pitch_sigma_rad=_nan_zero(msg.pitch_sigma_rad),
+        baseline_length_m=_nan_zero(msg.baseline_length_m),
+        baseline_enu_m=(msg.baseline_enu_m.x, msg.baseline_enu_m.y, msg.baseline_enu_m.z),
+        carrier_fixed=bool(flags & DualAntennaHeading.FLAG_CARRIER_FIXED), receiver_id=str(msg.receiver_id))
+
+
+# A base-station correction (DGNSS, RTK) is ground-based augmentation.
+_FIX_STATUS = {FixType.NO_FIX: NavSatStatus.STATUS_NO_FIX, FixType.TIME_ONLY: NavSatStatus.STATUS_NO_FIX,
+               FixType.DEAD_RECKONING: NavSatStatus.STATUS_NO_FIX,
+               FixType.DGNSS: NavSatStatus.STATUS_GBAS_FIX, FixType.RTK_FLOAT: NavSatStatus.STATUS_GBAS_FIX,
+               FixType.RTK_FIXED: NavSatStatus.STATUS_GBAS_FIX}
+
+
+def receiver_nav_sat_fix(fix: ReceiverFix, leap_seconds: int, frame_id: str) -> NavSatFix:
+    """The receiver's own solution as NavSatFix (REP-145: ENU covariance in m², diagonal when only the
+    receiver's horizontal/vertical sigmas are known, UNKNOWN when none are)."""
+    msg = NavSatFix()
+    msg.header.stamp = stamp(fix.gps_ns, leap_seconds)
+    msg.header.frame_id = frame_id
+    msg.status.status = _FIX_STATUS.get(fix.fix_type, NavSatStatus.STATUS_FIX)
+    msg.status.service = NavSatStatus.SERVICE_GPS
+    msg.latitude = math.degrees(fix.lat_rad)
+    msg.longitude = math.degrees(fix.lon_rad)
+    msg.altitude = _zero_nan(fix.height_m) if _finite(fix.height_m) else math.nan
+    h, v = fix.horizontal_sigma_m, fix.vertical_sigma_m
+    if _finite(h) and _finite(v):
+        # Receivers report the horizontal accuracy as one number: split it evenly over E and N.
+        var_e = var_n = h * h / 2.0
+        msg.position_covariance = [var_e, 0.0, 0.0, 0.0, var_n, 0.0, 0.0, 0.0, v * v]
+        msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
+    else:
+        msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
+    return msg
+
+
+def nav_sat_fix(lat_rad: float, lon_rad: float, height_m: float, cov_enu_m2: np.ndarray, gps_ns: int,
+                leap_seconds: int, frame_id: str, status: int) -> NavSatFix:
+    """A NavSatFix from a filter position with its full ENU covariance (m²)."""
+    msg = NavSatFix()
+    msg.header.stamp = stamp(gps_ns, leap_seconds)
+    msg.header.frame_id = frame_id
+    msg.status.status = status
+    msg.status.service = NavSatStatus.SERVICE_GPS
+    msg.latitude, msg.longitude, msg.altitude = math.degrees(lat_rad), math.degrees(lon_rad), float(height_m)
+    msg.position_covariance = [float(v) for v in np.asarray(cov_enu_m2, dtype=np.float64).reshape(9)]
+    msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_KNOWN
+    return msg
+
+
+def enu_covariance(cov_e: np.ndarray, lat_rad: float, lon_rad: float) -> np.ndarray:
+    """An e-frame (ECEF) 3x3 covariance expressed in local ENU axes."""
+    r = earth.dcm_e_l(lat_rad, lon_rad)
+    out: np.ndarray = r.T @ np.asarray(cov_e, dtype=np.float64) @ r
+    return out
