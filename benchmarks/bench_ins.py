@@ -34,7 +34,7 @@ from insgps_ros.nav import strapdown as sd
 from insgps_ros.nav import trajectory as tr
 from insgps_ros.nav.imu import compensation as cp
 from insgps_ros.nav.imu import motionpak as mp
-from insgps_ros.params import imu as imu_params
+from insgps_ros.params import imu_sampler, imu_sim, mechanization
 
 NS = 10**9
 START = 2300 * 604_800 * NS + 345_600 * NS
@@ -45,7 +45,7 @@ def _initial(traj: tr.Trajectory, t_s: float = 0.0) -> sd.StrapdownState:
     return sd.StrapdownState(int(s.gps_ns[0]), s.pos_e[0], s.vel_e[0], s.q_e_b[0])
 
 
-def _run_chain(traj: tr.Trajectory, sim: mp.MotionPakSimulator, comp: imu_params.CompensationConfig,
+def _run_chain(traj: tr.Trajectory, sim: mp.MotionPakSimulator, comp: mechanization.MechanizationConfig,
                channels: cp.ChannelCalibration, start_s: float, end_s: float,
                config: sd.StrapdownConfig | None = None) -> sd.StateHistory:
     """Simulate from start_s - 2 s (filter lead-in), navigate from start_s to end_s."""
@@ -77,9 +77,9 @@ def _errors_l(traj: tr.Trajectory, hist: sd.StateHistory, at_s: list[float]) -> 
 
 
 def bench_hour() -> dict[str, float]:
-    model = imu_params.load_motionpak_model()
-    channels, daq = imu_params.load_channels()
-    comp = imu_params.load_compensation()
+    model = imu_sim.load_motionpak_model()
+    channels, daq = imu_sampler.load_channels()
+    comp = mechanization.load_mechanization()
     traj = tr.van_trajectory(60.0, start_gps_ns=START)
     sim = mp.MotionPakSimulator(model, channels, daq, power_on_gps_ns=START)
     t_sim = time.perf_counter()
@@ -132,15 +132,15 @@ def bench_step_speed() -> dict[str, float]:
 
 
 def bench_free_inertial(seeds: int = 5) -> dict[str, object]:
-    channels, daq = imu_params.load_channels()
-    comp = imu_params.load_compensation()
+    channels, daq = imu_sampler.load_channels()
+    comp = mechanization.load_mechanization()
     warm_s, span_s = 600.0, 120.0
     at = [30.0, 60.0, 120.0]
     names = ["pos_e_m", "pos_n_m", "pos_u_m", "vel_e_mps", "vel_n_mps", "vel_u_mps", "roll_deg", "pitch_deg",
              "heading_deg"]
     table = np.zeros((seeds, len(at), 9))
     for k in range(seeds):
-        model = imu_params.load_motionpak_model(overrides={"seed": 100 + k})
+        model = imu_sim.load_motionpak_model(overrides={"seed": 100 + k})
         traj = tr.static_trajectory(warm_s + span_s + 1.0, start_gps_ns=START)
         sim = mp.MotionPakSimulator(model, channels, daq, power_on_gps_ns=START)
         hist = _run_chain(traj, sim, comp, channels, warm_s, warm_s + span_s)
@@ -156,7 +156,7 @@ def bench_free_inertial(seeds: int = 5) -> dict[str, object]:
         out[f"free_inertial_static_worst_{t:g}s"] = {n: round(float(v), 4) for n, v in zip(names, worst[j],
                                                                                             strict=True)}
     # One van run for comparison (same sensor, dynamics on).
-    model = imu_params.load_motionpak_model()
+    model = imu_sim.load_motionpak_model()
     traj = tr.van_trajectory(20.0, start_gps_ns=START)
     sim = mp.MotionPakSimulator(model, channels, daq, power_on_gps_ns=START)
     hist = _run_chain(traj, sim, comp, channels, 660.0, 780.0)
@@ -166,7 +166,7 @@ def bench_free_inertial(seeds: int = 5) -> dict[str, object]:
 
 
 def bench_filter() -> dict[str, float]:
-    design = imu_params.load_compensation().design
+    design = mechanization.load_mechanization().design
     out: dict[str, float] = {
         "lowpass_cutoff_hz": design.cutoff_hz, "lowpass_order": design.order,
         "group_delay_dc_ms": round(design.delay_ns / 1e6, 4),
@@ -195,8 +195,9 @@ def bench_filter() -> dict[str, float]:
 
 
 def bench_ideal() -> dict[str, float]:
-    channels, _ = imu_params.load_channels()
-    comp = imu_params.CompensationConfig(cp.LowpassDesign(), cp.SensorCompensation(), 100_000)
+    channels, _ = imu_sampler.load_channels()
+    comp = mechanization.MechanizationConfig(cp.LowpassDesign(), cp.SensorCompensation(), 100_000,
+                                             sd.StrapdownConfig())
     traj = tr.van_trajectory(10.0, start_gps_ns=START)
     out: dict[str, float] = {}
     hists = {}

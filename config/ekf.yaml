@@ -1,10 +1,10 @@
 # Integration filter (insgps_ros/nav/filter/, thesis §5.2-5.3, chapters 6-7). ROS 2 params-file format;
-# units in the key names. Read by insgps_ros/io/ekf_params.py (every key required; a missing or
+# units in the key names. Read by insgps_ros/params/ekf.py (every key required; a missing or
 # out-of-range key is refused naming this file, the key and the value).
 # Where the defaults come from: insgps_ros/nav/filter/config.py.
 ekf:
   ros__parameters:
-    # process noise: white noise of the 64 Hz rates (config/motionpak.yaml, from the §2.3 static scatter)
+    # process noise: white noise of the 64 Hz rates (config/imu_sim.yaml, from the §2.3 static scatter)
     gyro_noise_dps_per_rthz: 0.0075
     accel_noise_ug_per_rthz: 60.0
     # residual sensor errors after compensation (§3.2.3: 10 deg/h, 1 mg) as first-order Gauss-Markov
@@ -56,3 +56,12 @@ ekf:
     # post-mission
     second_pass: true                        # re-run from the start once the heading is aligned
     smoother: true                           # Rauch-Tung-Striebel over the whole run
+    # Initial alignment (§3.4, insgps_ros/nav/alignment.py)
+    static_window_s: 1.0              # window of the static detector, s
+    static_gyro_std_dps: 0.2          # static if every gyro axis std in the window is below, deg/s
+                                      # (64 Hz MotionPak noise after the low-pass: ~0.04 deg/s)
+    static_accel_std_mps2: 0.02       # static if every accel axis std is below, m/s^2 (noise ~0.3 mg)
+    static_min_duration_s: 10.0       # shortest static period used for levelling, s
+    static_max_gps_speed_mps: 0.2     # when GPS velocity is known: static only below this, m/s
+    heading_min_speed_mps: 2.0        # eq. 3.6 heading from GPS velocity only above this speed, m/s
+    gps_velocity_sigma_mps: 0.1       # GPS velocity sigma per horizontal axis, m/s (heading sigma = this / speed)

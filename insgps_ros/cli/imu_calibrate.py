@@ -1,14 +1,14 @@
 """``insgps imu-calibrate``: fit the temperature polynomials of §3.2.2 from a static IMU record.
 
     insgps imu-calibrate --imu STATIC.csv --lat-deg 51.08 --height-m 1100 [--roll-deg 0 --pitch-deg 0]
-                         --heading-deg 30 [--degree 2] [--config compensation.yaml]
-                         [--channels motionpak.yaml] --out NEW_compensation.yaml
+                         --heading-deg 30 [--degree 2] [--config mechanization.yaml]
+                         [--channels imu_sampler.yaml] --out NEW_mechanization.yaml
 
 The unit stands still at the given latitude/height in the given attitude (eq. 3.3 angles) while
 it warms up. The record is low-passed and averaged as in navigation, the known Earth rate and
 gravity are removed (with the scale/misalignment of ``--config``), and gyro drift and
 accelerometer bias polynomials of the temperature are fitted by least squares. The output is a
-complete compensation file: ``--config``'s filter and scale/misalignment values plus the fit.
+complete mechanization file: ``--config``'s values with the fitted polynomials in place.
 """
 
 from __future__ import annotations
@@ -31,8 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pitch-deg", type=float, default=0.0)
     parser.add_argument("--heading-deg", type=float, required=True)
     parser.add_argument("--degree", type=int, default=2, help="polynomial degree (0..5)")
-    parser.add_argument("--config", type=Path, default=None, help="compensation file to start from")
-    parser.add_argument("--channels", type=Path, default=None, help="volts calibration (motionpak.yaml)")
+    parser.add_argument("--config", type=Path, default=None,
+                        help="mechanization file to start from (default config/mechanization.yaml)")
+    parser.add_argument("--channels", type=Path, default=None,
+                        help="volts calibration (default config/imu_sampler.yaml)")
     parser.add_argument("--out", type=Path, required=True)
 
 
@@ -45,11 +47,12 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.imu.calibration import fit_static
     from insgps_ros.nav.imu.compensation import ACCEL, GYRO, TEMP, LowpassAverager
-    from insgps_ros.params import imu as imu_params
+    from insgps_ros.params import imu_sampler, mechanization
 
     try:
-        cfg = imu_params.load_compensation(args.config)
-        channels, _ = imu_params.load_channels(args.channels)
+        base = mechanization.load_params(args.config)
+        cfg = mechanization.build(base)
+        channels, _ = imu_sampler.load_channels(args.channels)
         avg = LowpassAverager(cfg.design, cfg.tolerance_ns)
         parts = []
         units = None
@@ -74,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
         log.error("%s", err)
         return 2
     header = [
-        "Inertial sensor compensation (insgps_ros/nav/imu/compensation.py), ROS 2 params-file format.",
+        "Node mechanization: compensation (insgps_ros/nav/imu/compensation.py) and strapdown",
+        "(insgps_ros/nav/strapdown.py). ROS 2 params-file format; specs: insgps_ros/params/mechanization.py.",
         f"Temperature polynomials fitted by: insgps imu-calibrate --imu {args.imu} --lat-deg {args.lat_deg}",
         f"  --height-m {args.height_m} --roll-deg {args.roll_deg} --pitch-deg {args.pitch_deg} "
         f"--heading-deg {args.heading_deg} --degree {args.degree} --config {args.config}",
@@ -82,13 +86,10 @@ def run(args: argparse.Namespace) -> int:
         f"{result.temp_range_C[1]:.2f} °C; fit residual rms gyro "
         + ", ".join(f"{r / d2r * 3600:.1f}" for r in result.gyro_residual_rms_radps) + " deg/h, accel "
         + ", ".join(f"{r / 9.80665e-3:.3f}" for r in result.accel_residual_rms_mps2) + " mg.",
-        "Keys: lowpass_* and average_samples (§3.2.1; cut-off chosen in compensation.py's docstring);",
-        "gyro_drift_poly_<axis>_dps / accel_bias_poly_<axis>_mg: coefficients of (T - temp_ref_C)^k,",
-        "k = 0.., in deg/s (mg) per °C^k; *_scale_error_percent and *_misalignment_deg (theta_xy, theta_xz,",
-        "theta_yx, theta_yz, theta_zx, theta_zy) of eqs. 3.4/3.5, from a lab calibration;",
-        "sample_time_tolerance_us: a sample further than this from the 640 Hz grid is a gap.",
+        "Low-pass cut-off: chosen in compensation.py's docstring; scale factors and misalignments come",
+        "from a lab calibration (the fit keeps those of --config).",
     ]
-    text = imu_params.compensation_yaml(result.compensation, cfg.design, header, cfg.tolerance_ns / 1000.0)
+    text = mechanization.mechanization_yaml(base, result.compensation, header)
     args.out.write_text(text)
     print(f"insgps imu-calibrate: {result.samples} samples, {result.temp_range_C[0]:.2f}.."
           f"{result.temp_range_C[1]:.2f} °C -> {args.out}")

@@ -2,9 +2,11 @@
 
     insgps imu-sim --scenario van|aircraft|static --minutes M --imu IMU.csv --truth TRUTH.csv
                    [--units volts|engineering] [--ideal] [--seed N] [--power-on-minutes P]
-                   [--config motionpak.yaml] [--truth-rate-hz 64] [--start-week W --start-tow S]
+                   [--config imu_sim.yaml] [--channels imu_sampler.yaml] [--truth-rate-hz 64]
+                   [--start-week W --start-tow S]
 
-The sensor model and channel calibration come from config/motionpak.yaml (``--config``);
+The sensor model comes from config/imu_sim.yaml (``--config``), the channel calibration and
+DAQ from config/imu_sampler.yaml (``--channels``);
 ``--ideal`` switches every sensor error off (the oracle case; volts are then not quantized).
 ``--power-on-minutes`` is how long the unit has been on at the start (its warm-up state).
 The truth file has the trajectory CSV layout at ``--truth-rate-hz``.
@@ -32,7 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--power-on-minutes", type=float, default=0.0,
                         help="time since power-on at the start")
     parser.add_argument("--config", type=Path, default=None,
-                        help="sensor model (default config/motionpak.yaml)")
+                        help="sensor model (default config/imu_sim.yaml)")
+    parser.add_argument("--channels", type=Path, default=None,
+                        help="channel calibration and DAQ (default config/imu_sampler.yaml)")
     parser.add_argument("--truth-rate-hz", type=float, default=64.0)
     parser.add_argument("--start-week", type=int, default=2300)
     parser.add_argument("--start-tow", type=float, default=345_600.0)
@@ -50,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
     from insgps_ros.nav.imu import motionpak as mp
-    from insgps_ros.params import imu as imu_params
+    from insgps_ros.params import imu_sampler, imu_sim
 
     try:
         start_ns = from_week_tow(args.start_week, args.start_tow)
@@ -64,8 +68,8 @@ def run(args: argparse.Namespace) -> int:
         if args.ideal:
             model = mp.MotionPakModel.ideal()
         else:
-            model = imu_params.load_motionpak_model(args.config, overrides)
-        channels, daq = imu_params.load_channels(args.config)
+            model = imu_sim.load_motionpak_model(args.config, overrides)
+        channels, daq = imu_sampler.load_channels(args.channels)
         power_on = start_ns - round(args.power_on_minutes * 60.0 * NS_PER_S)
         sim = mp.MotionPakSimulator(model, channels, None if args.ideal else daq, power_on)
         volts = args.units == "volts"

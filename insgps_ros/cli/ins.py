@@ -1,13 +1,13 @@
 """``insgps ins``: free-inertial navigation from an IMU CSV through the full compensation chain.
 
     insgps ins --imu IMU.csv --initial TRUTH.csv [--start-tow S] [--seconds N] --out sol.csv
-               [--config compensation.yaml] [--channels motionpak.yaml] [--strapdown strapdown.yaml]
+               [--config mechanization.yaml] [--channels imu_sampler.yaml]
 
 The initial position, velocity and attitude are the row of TRUTH.csv (trajectory CSV layout) at
 its first epoch, or at ``--start-tow`` (that row must exist, to 1 ms). The IMU file (engineering or
 volts layout, detected from its header) is low-passed and averaged to 64 Hz, compensated with the
-calibration of ``--config`` (default config/compensation.yaml; volts use ``--channels``, default
-config/motionpak.yaml), and mechanized in the e frame without aiding. The output is the
+calibration of ``--config`` (default config/mechanization.yaml; volts use ``--channels``, default
+config/imu_sampler.yaml), and mechanized in the e frame without aiding. The output is the
 trajectory CSV layout at 64 Hz, stamped at the ends of the compensation intervals (GPS time,
 delay-corrected). IMU data must start before the initial epoch (the filter needs no warm-up: it
 starts in steady state) and be gap-free; a gap or bad line is an error naming file and line.
@@ -36,12 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="navigate this long (s); default: to the end")
     parser.add_argument("--out", type=Path, required=True, help="output trajectory CSV (64 Hz)")
     parser.add_argument("--config", type=Path, default=None,
-                        help="compensation parameters (default config/compensation.yaml)")
+                        help="mechanization parameters: compensation and strapdown "
+                             "(default config/mechanization.yaml)")
     parser.add_argument("--channels", type=Path, default=None,
-                        help="volts -> units calibration, section imu_channels "
-                             "(default config/motionpak.yaml)")
-    parser.add_argument("--strapdown", type=Path, default=None,
-                        help="mechanization options (default config/strapdown.yaml)")
+                        help="volts -> units calibration of the unit, node imu_sampler "
+                             "(default config/imu_sampler.yaml)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,12 +51,11 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.nav import strapdown as sd
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gpstime import NS_PER_S, to_week_tow
-    from insgps_ros.params import imu as imu_params
+    from insgps_ros.params import imu_sampler, mechanization
 
     try:
-        cfg = imu_params.load_compensation(args.config)
-        channels, _ = imu_params.load_channels(args.channels)
-        sd_config = imu_params.load_strapdown(args.strapdown)
+        cfg = mechanization.load_mechanization(args.config)
+        channels, _ = imu_sampler.load_channels(args.channels)
         truth = read_trajectory(args.initial)
         if len(truth) == 0:
             raise DataError(f"{args.initial}: no data rows")
@@ -80,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             row["pitch_deg"] * d2r, row["heading_deg"] * d2r)
         t0 = state.gps_ns
         t_end = None if args.seconds is None else t0 + round(args.seconds * NS_PER_S)
-        written, first_imu_ns = _navigate(args, cfg, channels, sd_config, state, t_end)
+        written, first_imu_ns = _navigate(args, cfg, channels, state, t_end)
     except (DataError, NavError) as err:
         log.error("%s", err)
         return 2
@@ -95,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _navigate(args: argparse.Namespace, cfg: Any, channels: Any, sd_config: Any, state: Any,
+def _navigate(args: argparse.Namespace, cfg: Any, channels: Any, state: Any,
               t_end: int | None) -> tuple[tuple[int, int, Any] | None, int | None]:
     """Stream the IMU file through compensation and mechanization, writing rows as they come.
 
@@ -112,7 +110,7 @@ def _navigate(args: argparse.Namespace, cfg: Any, channels: Any, sd_config: Any,
 
     t0 = state.gps_ns
     chain = None
-    mech = sd.Mechanizer(state, sd_config)
+    mech = sd.Mechanizer(state, cfg.strapdown)
     period = cfg.design.sample_period_ns
     first_imu_ns = None
     rows = 0
@@ -120,7 +118,7 @@ def _navigate(args: argparse.Namespace, cfg: Any, channels: Any, sd_config: Any,
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w") as out:
         comments = [f"insgps ins: free-inertial from {args.initial} row at GPS ns {t0}",
-                    f"IMU {args.imu}; compensation {args.config or 'config/compensation.yaml'}",
+                    f"IMU {args.imu}; mechanization {args.config or 'config/mechanization.yaml'}",
                     "time tags: end of each 64 Hz interval, low-pass delay removed"]
         writer = TrajectoryWriter(out, comments=comments)
         for block in read_imu_csv(args.imu):

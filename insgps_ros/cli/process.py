@@ -9,8 +9,8 @@ log with ephemerides), IMU.csv the DESIGN.md IMU layout (engineering units or vo
 dual-antenna heading layout. Without ``--master`` the remote is processed single-receiver
 (undifferenced pseudorange and Doppler with clock states). The lever arm is the antenna's offset
 from the IMU in body axes (x right, y forward, z up), metres; it overrides ``lever_arm_m`` of
-ekf.yaml. ``--config DIR`` takes ekf.yaml, gnss.yaml, compensation.yaml, alignment.yaml,
-strapdown.yaml and motionpak.yaml from DIR where present (the shipped ones otherwise).
+ekf.yaml. ``--config DIR`` takes ekf.yaml, gnss.yaml, mechanization.yaml and imu_sampler.yaml
+from DIR where present (the shipped ones otherwise).
 
 Writes DIR/solution.csv (forward filter + smoother: the best post-mission answer), DIR/forward.csv
 (the forward filter alone: what the live system would have had), both in the trajectory layout
@@ -119,8 +119,8 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.io.solution_csv import write_solution
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.filter import process as pr
-    from insgps_ros.params import imu as imu_params
-    from insgps_ros.params.ekf import load_ekf_settings
+    from insgps_ros.params import ekf as ekf_params
+    from insgps_ros.params import mechanization
     from insgps_ros.params.gnss import load_gnss_settings
 
     t_start = time.perf_counter()
@@ -129,13 +129,15 @@ def run(args: argparse.Namespace) -> int:
             raise DataError(f"--config {args.config}: not a folder")
         if args.master_position is not None and args.master is None:
             raise DataError("--master-position given without --master")
-        ekf = load_ekf_settings(_config_file(args.config, "ekf.yaml"))
+        ekf_file = _config_file(args.config, "ekf.yaml")
+        ekf = ekf_params.load_ekf_settings(ekf_file)
         fcfg = ekf.filter
         if args.lever_arm is not None:
             fcfg = dataclasses.replace(fcfg, lever_arm_b_m=check_lever_arm(args.lever_arm))
         gnss_settings = load_gnss_settings(_config_file(args.config, "gnss.yaml"))
-        alignment = imu_params.load_alignment(_config_file(args.config, "alignment.yaml"))
-        strapdown = imu_params.load_strapdown(_config_file(args.config, "strapdown.yaml"))
+        alignment = ekf_params.load_alignment(ekf_file)
+        mech = mechanization.load_mechanization(_config_file(args.config, "mechanization.yaml"))
+        strapdown = mech.strapdown
         imu = load_imu(args.imu, args.imu_calibration, args.config)
         master_pos = (
             None if args.master_position is None else np.array(args.master_position, dtype=np.float64)

@@ -1,7 +1,7 @@
 """``insgps receiver-sim``: simulated vehicle (UBX) and base (RTCM 3) receivers for demos and tests.
 
-The GPS core's simulator (config/gnss.yaml ``gnss_simulation``) makes the observables of a static
-base and a vehicle on a straight line (config/receivers.yaml ``receiver_sim``) with the broadcast
+The GPS core's simulator (config/gnss_sim.yaml) makes the observables of a static
+base and a vehicle on a straight line (config/receiver_sim.yaml) with the broadcast
 ephemerides of ``--nav``; :mod:`insgps_ros.io.receivers.sim` turns them into UBX and RTCM 3 and
 streams them at real-time pace (``realtime_factor``) to a pty (its path is printed: use it as
 ``serial:PATH``) and/or TCP ports, or writes them to log files at once.
@@ -45,7 +45,6 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.io.receivers.sim import (
         TcpStreamer,
         base_stream,
-        load_sim_receiver_config,
         open_pty,
         pty_writer,
         stream_paced,
@@ -56,7 +55,9 @@ def run(args: argparse.Namespace) -> int:
     from insgps_ros.nav.gnss.ephemeris import EphemerisStore
     from insgps_ros.nav.gnss.simulate import simulate
     from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
-    from insgps_ros.params.gnss import load_gnss_settings, load_simulation_config
+    from insgps_ros.params.gnss import load_gnss_settings
+    from insgps_ros.params.gnss_sim import load_simulation_config
+    from insgps_ros.params.receiver_sim import load_sim_receiver_config
 
     outputs = (args.vehicle_pty, args.vehicle_tcp, args.base_tcp, args.vehicle_file, args.base_file)
     if all(o is None or o is False for o in outputs):

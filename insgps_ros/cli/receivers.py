@@ -1,7 +1,7 @@
 """``insgps receivers SOURCE``: decode a live receiver (or a log) and report what arrives.
 
-SOURCE is ``serial:/dev/ttyACM0``, ``tcp:host:port``, ``ntrip`` (config/receivers.yaml section
-``ntrip_client``), ``file:PATH`` or a plain path. Prints a line per interval with the records
+SOURCE is ``serial:/dev/ttyACM0``, ``tcp:host:port``, ``ntrip`` (the ``ntrip_*`` keys of
+config/gps_parser.yaml), ``file:PATH`` or a plain path. Prints a line per interval with the records
 decoded so far and, at the end, every counter: frames by protocol, bad frames by kind, what the
 mappers skipped. A first check of real hardware before running the daemon.
 """
@@ -31,33 +31,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from insgps_ros.io.errors import DataError
     from insgps_ros.io.receivers.decoder import ReceiverDecoder
-    from insgps_ros.io.receivers.sources import load_parser_settings, load_stream_settings, open_source
+    from insgps_ros.io.receivers.sources import open_source
     from insgps_ros.nav.gnss.types import ReceiverRole
     from insgps_ros.nav.gpstime import from_unix_ns
+    from insgps_ros.params.gps_parser import load_gps_parser
 
     named = ":" in args.source.split("/", 1)[0] or args.source == "ntrip"
     spec = args.source if named else f"file:{args.source}"
     try:
-        stream_cfg = load_stream_settings()
-        parser_cfg = load_parser_settings()
-        source = open_source(spec, args.baud or parser_cfg["remote_baud"], parser_cfg["serial_timeout_s"],
-                             stream_cfg.connect_timeout_s)
+        cfg = load_gps_parser()
+        source = open_source(spec, args.baud or cfg.remote.baud, cfg.serial_timeout_s, cfg.connect_timeout_s,
+                             cfg.ntrip)
     except DataError as err:
         log.error("%s", err)
         return 1
     live = not spec.startswith("file:")
     reference: int | None
     if live:
-        reference = from_unix_ns(time.time_ns(), stream_cfg.leap_seconds)
+        reference = from_unix_ns(time.time_ns())
     else:
         from pathlib import Path
 
         from insgps_ros.io.receivers.logs import file_reference_gps_ns
 
         reference = file_reference_gps_ns(Path(spec[5:]))
-    decoder = ReceiverDecoder(ReceiverRole[args.role.upper()], spec, reference, stream_cfg.leap_seconds,
-                              max_ubx_payload_bytes=stream_cfg.max_ubx_payload_bytes,
-                              max_nmea_bytes=stream_cfg.max_nmea_bytes)
+    decoder = ReceiverDecoder(ReceiverRole[args.role.upper()], spec, reference)
     timed_out = threading.Event()
 
     def stop() -> None:
@@ -69,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     kinds: Counter[str] = Counter()
     next_report = time.monotonic() + args.report_every
     try:
-        while data := source.read(stream_cfg.read_chunk_bytes):
+        while data := source.read(cfg.read_chunk_bytes):
             for record in decoder.feed(data):
                 kinds[type(record).__name__] += 1
             if time.monotonic() >= next_report:

@@ -2,10 +2,10 @@
 
 IMU (DESIGN.md): an engineering-units file is used as it is (low-pass, average, then the filter
 estimates the residual biases) unless a calibration is named; a volts file needs the calibration
-of its unit (``--imu-calibration``: a compensation file, section ``mechanization``, optionally
-with the unit's ``imu_channels``; without them the channel scales of config/motionpak.yaml are
-used and said so). Applying one sensor's temperature polynomials to another's data would be
-silently wrong, so a volts file without a calibration is refused.
+of its unit (``--imu-calibration``: a params file with the unit's ``mechanization`` section,
+optionally with its ``imu_sampler`` section (channel calibration); without that the channel
+scales of config/imu_sampler.yaml are used and said so). Applying one sensor's temperature
+polynomials to another's data would be silently wrong, so a volts file without a calibration is refused.
 
 Rate: taken from the file's time tags (median step). The compensation's decimation and cut-off
 in config are for 640 Hz; for another rate r the average is round(r / 64) samples (at least 1) and
@@ -35,7 +35,7 @@ from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.types import ReceiverRole
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.imu.compensation import ImuCompensator, LowpassDesign, SensorCompensation
-from insgps_ros.params import imu as imu_params
+from insgps_ros.params import imu_sampler, mechanization
 from insgps_ros.params.gnss import GnssSettings
 from insgps_ros.params.spec import ConfigError
 
@@ -76,22 +76,22 @@ def load_imu(path: Path, calibration: Path | None, config_dir: Path | None) -> I
     if first.units == "volts" and comp_file is None:
         raise DataError(
             f"{path}: the file holds raw volts; name the calibration of this unit with "
-            "--imu-calibration FILE (config/compensation.yaml is the shipped simulated "
+            "--imu-calibration FILE (config/mechanization.yaml is the shipped simulated "
             "MotionPak's)"
         )
     channels = None
     if comp_file is not None:
-        cfg = imu_params.load_compensation(comp_file)
+        cfg = mechanization.load_mechanization(comp_file)
         if first.units == "volts":
             try:
-                channels, _ = imu_params.load_channels(comp_file)
+                channels, _ = imu_sampler.load_channels(comp_file)
                 where = f"channels from {comp_file}"
             except ConfigError:
-                ch_file = None if config_dir is None else config_dir / "motionpak.yaml"
+                ch_file = None if config_dir is None else config_dir / "imu_sampler.yaml"
                 if ch_file is not None and not ch_file.exists():
                     ch_file = None
-                channels, _ = imu_params.load_channels(ch_file)
-                where = f"channels from {ch_file or 'config/motionpak.yaml'}"
+                channels, _ = imu_sampler.load_channels(ch_file)
+                where = f"channels from {ch_file or 'config/imu_sampler.yaml'}"
             desc = f"{comp_file} ({where})"
         else:
             desc = str(comp_file)
@@ -99,8 +99,8 @@ def load_imu(path: Path, calibration: Path | None, config_dir: Path | None) -> I
         design = _design_for_rate(cfg.design, rate)
         tolerance = cfg.tolerance_ns
     else:
-        own = None if config_dir is None else config_dir / "compensation.yaml"
-        base = imu_params.load_compensation(own if own is not None and own.exists() else None)
+        own = None if config_dir is None else config_dir / "mechanization.yaml"
+        base = mechanization.load_mechanization(own if own is not None and own.exists() else None)
         comp = SensorCompensation()
         design = _design_for_rate(base.design, rate)
         tolerance = base.tolerance_ns

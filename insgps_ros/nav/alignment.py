@@ -40,7 +40,7 @@ IntArray = npt.NDArray[np.int64]
 
 @dataclass(frozen=True)
 class AlignmentConfig:
-    """config/alignment.yaml, SI units."""
+    """config/ekf.yaml (alignment keys), SI units."""
 
     static_window_s: float = 1.0
     static_gyro_std_radps: float = math.radians(0.2)

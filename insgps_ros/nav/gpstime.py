@@ -6,13 +6,40 @@ used only at the boundaries (files, receiver messages).
 
 from __future__ import annotations
 
+import datetime as dt
+
 NS_PER_S = 1_000_000_000
 SECONDS_PER_WEEK = 604_800
 NS_PER_WEEK = SECONDS_PER_WEEK * NS_PER_S
-# GPS - UTC in seconds since 2017-01-01; the config (or the receiver) overrides it.
-DEFAULT_LEAP_SECONDS = 18
+# GPS - UTC: (first UTC day in force, GPS - UTC in s), IERS Bulletin C. Bulletin C 70 (July 2025):
+# no leap second before 2026-06-30. Dates after the table's end use its last value. This table is
+# the one place to update when a leap second is announced; receivers that report GPS - UTC
+# (UBX RXM-RAWX leapS) override it for their stream.
+LEAP_SECONDS: tuple[tuple[dt.date, int], ...] = (
+    (dt.date(1981, 7, 1), 1), (dt.date(1982, 7, 1), 2), (dt.date(1983, 7, 1), 3),
+    (dt.date(1985, 7, 1), 4), (dt.date(1988, 1, 1), 5), (dt.date(1990, 1, 1), 6),
+    (dt.date(1991, 1, 1), 7), (dt.date(1992, 7, 1), 8), (dt.date(1993, 7, 1), 9),
+    (dt.date(1994, 7, 1), 10), (dt.date(1996, 1, 1), 11), (dt.date(1997, 7, 1), 12),
+    (dt.date(1999, 1, 1), 13), (dt.date(2006, 1, 1), 14), (dt.date(2009, 1, 1), 15),
+    (dt.date(2012, 7, 1), 16), (dt.date(2015, 7, 1), 17), (dt.date(2017, 1, 1), 18),
+)
+# GPS - UTC now (the table's last entry), until a receiver reports it.
+DEFAULT_LEAP_SECONDS = LEAP_SECONDS[-1][1]
+# BeiDou time: BDT = GPST - 14 s (BDS-SIS-ICD 2.0 section 5.1.1; the 2006-01-01 leap count).
+GPS_MINUS_BDT_S = 14
 # Unix time of the GPS epoch, 1980-01-06T00:00:00 UTC.
 GPS_EPOCH_UNIX_S = 315_964_800
+
+
+def leap_seconds_at(day: dt.date) -> int:
+    """GPS - UTC in whole seconds on a UTC calendar day."""
+    leap = 0
+    for start, value in LEAP_SECONDS:
+        if day >= start:
+            leap = value
+        else:
+            break
+    return leap
 
 
 def from_week_tow(week: int, tow_s: float) -> int:

@@ -108,7 +108,7 @@ class StrapdownState:
 
 @dataclass(frozen=True)
 class StrapdownConfig:
-    """Mechanization options (config/strapdown.yaml)."""
+    """Mechanization options (config/mechanization.yaml)."""
 
     coning_sculling: bool = True
 

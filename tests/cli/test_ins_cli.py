@@ -13,9 +13,24 @@ from insgps_ros.nav import attitude as att
 from insgps_ros.nav import earth
 from insgps_ros.nav import trajectory as tr
 from insgps_ros.nav.gpstime import from_week_tow
+from insgps_ros.params import mechanization
+from insgps_ros.params.spec import render_node
 
 WEEK, TOW = 2300, 345_600.0
-NO_CALIBRATION = "mechanization:\n  ros__parameters:\n    lowpass_cutoff_hz: 25.0\n"
+
+
+def mechanization_file(**changes: object) -> str:
+    """The shipped mechanization section with ``changes``: a complete file, as the loader wants."""
+    values = {**mechanization.load_params().as_dict(), **changes}
+    return render_node(mechanization.NODE, mechanization.SPECS, values)  # type: ignore[arg-type]
+
+
+# the ideal simulated sensor: nothing to compensate
+NO_CALIBRATION = mechanization_file(
+    **{f"{s}_{a}_{u}": [0.0] for s, u in (("gyro_drift_poly", "dps"), ("accel_bias_poly", "mg"))
+       for a in "xyz"},
+    gyro_scale_error_percent=[0.0] * 3, accel_scale_error_percent=[0.0] * 3,
+    gyro_misalignment_deg=[0.0] * 6, accel_misalignment_deg=[0.0] * 6)
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +100,7 @@ def test_refusals_name_the_file(ideal_run: Path, tmp_path: Path, caplog: pytest.
     assert main(["ins", "--imu", str(gap), "--initial", truth, *common]) == 2
     assert "gap.csv:501: gap or jitter in the 640 Hz samples (2.000 periods)" in caplog.text
     bad_cfg = tmp_path / "bad.yaml"
-    bad_cfg.write_text("mechanization:\n  ros__parameters:\n    lowpass_cutoff_hz: 400.0\n")
+    bad_cfg.write_text(mechanization_file(lowpass_cutoff_hz=400.0))
     assert main(["ins", "--imu", imu, "--initial", truth, "--out", str(tmp_path / "y.csv"),
                  "--config", str(bad_cfg)]) == 2
     assert "bad.yaml: mechanization: low-pass: cutoff_hz 400.0 must be in" in caplog.text

@@ -14,7 +14,7 @@ from insgps_ros.nav import trajectory as tr
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.imu import compensation as cp
 from insgps_ros.nav.imu import motionpak as mp
-from insgps_ros.params import imu as imu_params
+from insgps_ros.params import ekf, imu_sim
 
 MG = 9.80665e-3
 
@@ -65,10 +65,10 @@ def test_levelling_error_from_60_s_static_is_bias_over_g() -> None:
 def test_static_periods_of_the_van_with_motionpak_noise() -> None:
     """With GPS speed, exactly the stops; from the IMU alone, the stops plus smooth cruising (the
     simulated road has no vibration: the documented limit of IMU-only detection)."""
-    model = imu_params.load_motionpak_model()
+    model = imu_sim.load_motionpak_model()
     traj = tr.van_trajectory(10.0)
     out = _chain_output(traj, model)
-    config = imu_params.load_alignment()
+    config = ekf.load_alignment()
     t = (out.gps_ns_end - out.dt_ns // 2) / 1e9
     speed = np.linalg.norm(traj.sample(np.clip(t, 0.0, 600.0)).vel_l[:, :2], axis=1)
     periods = al.static_periods(out.gps_ns_end, out.omega_ib_b, out.f_b, config, gps_speed_mps=speed)

@@ -1,4 +1,4 @@
-"""config/gnss.yaml is complete and the loader refuses what it cannot use, naming file and key."""
+"""config/gnss.yaml and gnss_sim.yaml are complete and their loaders refuse what they cannot use."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from insgps_ros.params.gnss import load_gnss_settings, load_simulation_config
-from insgps_ros.params.spec import ConfigError, default_config
+from insgps_ros.params.files import config_path
+from insgps_ros.params.gnss import load_gnss_settings
+from insgps_ros.params.gnss_sim import load_simulation_config
+from insgps_ros.params.spec import ConfigError
 
 
 def test_shipped_file_loads() -> None:
@@ -20,37 +22,31 @@ def test_shipped_file_loads() -> None:
     assert sim.interval_s > 0 and sim.building_mask == () and sim.remote_outages_s == ()
 
 
-def _write(tmp_path: Path, edit) -> Path:  # type: ignore[no-untyped-def]
-    doc = yaml.safe_load(default_config("gnss.yaml").read_text())
+def _write(tmp_path: Path, name: str, edit) -> Path:  # type: ignore[no-untyped-def]
+    doc = yaml.safe_load(config_path(name).read_text())
     edit(doc)
-    path = tmp_path / "gnss.yaml"
+    path = tmp_path / name
     path.write_text(yaml.safe_dump(doc))
     return path
 
 
 def test_missing_key_is_refused(tmp_path: Path) -> None:
-    path = _write(tmp_path, lambda d: d["gnss"]["ros__parameters"].pop("elevation_mask_deg"))
-    with pytest.raises(ConfigError, match=rf"{path}.*'elevation_mask_deg'.*None"):
+    path = _write(tmp_path, "gnss.yaml", lambda d: d["gnss"]["ros__parameters"].pop("elevation_mask_deg"))
+    with pytest.raises(ConfigError, match=rf"{path}: gnss: key 'elevation_mask_deg': missing"):
         load_gnss_settings(path)
 
 
-def test_out_of_range_and_wrong_shape_are_refused(tmp_path: Path) -> None:
-    path = _write(tmp_path, lambda d: d["gnss"]["ros__parameters"].update(false_alarm_probability=2.0))
+def test_out_of_range_and_wrong_shape_are_refused() -> None:
     with pytest.raises(ConfigError, match=r"false_alarm_probability.*2.0.*maximum"):
-        load_gnss_settings(path)
-    path = _write(tmp_path, lambda d: d["gnss_simulation"]["ros__parameters"].update(
-        building_mask_deg=[0.0, 90.0]))
+        load_gnss_settings(overrides={"false_alarm_probability": 2.0})
     with pytest.raises(ConfigError, match=r"building_mask_deg.*triples"):
-        load_simulation_config(path)
-    path = _write(tmp_path, lambda d: d["gnss_simulation"]["ros__parameters"].update(
-        remote_outages_s=[10.0, 5.0]))
+        load_simulation_config(overrides={"building_mask_deg": [0.0, 90.0]})
     with pytest.raises(ConfigError, match=r"remote_outages_s.*end > start"):
-        load_simulation_config(path)
+        load_simulation_config(overrides={"remote_outages_s": [10.0, 5.0]})
 
 
-def test_masks_convert_to_radians(tmp_path: Path) -> None:
-    path = _write(tmp_path, lambda d: d["gnss_simulation"]["ros__parameters"].update(
-        building_mask_deg=[350.0, 10.0, 40.0], remote_outages_s=[1.0, 2.0]))
-    sim = load_simulation_config(path)
+def test_masks_convert_to_radians() -> None:
+    sim = load_simulation_config(overrides={"building_mask_deg": [350.0, 10.0, 40.0],
+                                            "remote_outages_s": [1.0, 2.0]})
     assert sim.building_mask[0] == pytest.approx((math.radians(350), math.radians(10), math.radians(40)))
     assert sim.remote_outages_s == ((1.0, 2.0),)

@@ -16,7 +16,14 @@ from typing import Any
 
 from insgps_ros.io.receivers.nmea import NmeaDecoder
 from insgps_ros.io.receivers.rtcm3 import RtcmDecoder
-from insgps_ros.io.receivers.stream import ByteSource, Frame, FrameDecoder, Protocol
+from insgps_ros.io.receivers.stream import (
+    MAX_NMEA_BYTES,
+    MAX_UBX_PAYLOAD_BYTES,
+    ByteSource,
+    Frame,
+    FrameDecoder,
+    Protocol,
+)
 from insgps_ros.io.receivers.types import PositionErrorEstimate, ReceiverFix, StationPosition
 from insgps_ros.io.receivers.ubx import UbxDecoder
 from insgps_ros.nav.gnss.types import (
@@ -41,7 +48,7 @@ class ReceiverDecoder:
 
     def __init__(self, role: ReceiverRole = ReceiverRole.REMOTE, receiver_id: str = "",
                  reference_gps_ns: int | None = None, leap_seconds: int = DEFAULT_LEAP_SECONDS,
-                 *, max_ubx_payload_bytes: int = 8192, max_nmea_bytes: int = 512,
+                 *, max_ubx_payload_bytes: int = MAX_UBX_PAYLOAD_BYTES, max_nmea_bytes: int = MAX_NMEA_BYTES,
                  keep_frames: bool = False) -> None:
         self.frames = FrameDecoder(max_ubx_payload_bytes=max_ubx_payload_bytes,
                                    max_nmea_bytes=max_nmea_bytes, name=receiver_id or "receiver")

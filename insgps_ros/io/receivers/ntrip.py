@@ -15,7 +15,7 @@ Errors: a refused login (401) and an unknown mountpoint are final (:class:`Ntrip
 cannot help); a refused or dropped connection, a bad answer, or no data for ``read_timeout_s`` is
 retried after a back-off that grows by ``backoff_factor`` from ``backoff_initial_s`` to
 ``backoff_max_s`` and resets once a connection has delivered data. All timing lives in
-``config/receivers.yaml`` (node ``ntrip_client``).
+config/gps_parser.yaml (the ``ntrip_*`` keys, :mod:`insgps_ros.params.gps_parser`).
 """
 
 from __future__ import annotations
@@ -29,36 +29,11 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
 
 from insgps_ros.io.errors import DataError
 from insgps_ros.io.receivers.stream import nmea_checksum
-from insgps_ros.params.spec import ConfigError, ParamSpec, default_config, load_params
 
 log = logging.getLogger(__name__)
-
-NODE = "ntrip_client"
-NTRIP_SPECS = (
-    ParamSpec("host", str, "", "caster host name or address"),
-    ParamSpec("port", int, 2101, "caster TCP port", 1, 65535),
-    ParamSpec("mountpoint", str, "", "mountpoint (stream) name"),
-    ParamSpec("username", str, "", "user name (empty: no authorisation header)"),
-    ParamSpec("password", str, "", "password"),
-    ParamSpec("version", int, 2, "NTRIP revision", choices=(1, 2)),
-    ParamSpec("user_agent", str, "NTRIP insgps_ros/0.1", "User-Agent header (must start with NTRIP)"),
-    ParamSpec("connect_timeout_s", float, 10.0, "TCP connect and answer timeout (s)", 0.01),
-    ParamSpec("read_timeout_s", float, 30.0, "reconnect when no data arrives for this long (s)", 0.01),
-    ParamSpec("backoff_initial_s", float, 1.0, "first reconnection delay (s)", 0.0),
-    ParamSpec("backoff_max_s", float, 60.0, "longest reconnection delay (s)", 0.0),
-    ParamSpec("backoff_factor", float, 2.0, "delay growth per failed attempt", 1.0),
-    ParamSpec("max_attempts", int, 0, "give up after this many failed attempts in a row (0: never)", 0),
-    ParamSpec("gga_interval_s", float, 0.0, "send the position as GGA every ... s (0: never)", 0.0),
-    ParamSpec("gga_position_deg_deg_m", list, [], "position sent in GGA: [lat deg, lon deg, height m], "
-              "empty: none (then the rover's own fixes, if the caller passes them)"),
-    ParamSpec("recv_bytes", int, 4096, "socket read size (bytes)", 1),
-)
-
 
 class NtripError(DataError):
     """The caster refused the request in a way retrying cannot fix (login, unknown mountpoint)."""
@@ -70,44 +45,30 @@ class _RetryError(Exception):
 
 @dataclass(frozen=True)
 class NtripConfig:
+    """An NTRIP client's settings (config/gps_parser.yaml ``ntrip_*``); no GGA position: NaN."""
+
     host: str
     port: int
     mountpoint: str
-    username: str = ""
-    password: str = ""
-    version: int = 2
-    user_agent: str = "NTRIP insgps_ros/0.1"
-    connect_timeout_s: float = 10.0
-    read_timeout_s: float = 30.0
-    backoff_initial_s: float = 1.0
-    backoff_max_s: float = 60.0
-    backoff_factor: float = 2.0
-    max_attempts: int = 0
-    gga_interval_s: float = 0.0
-    gga_lat_deg: float = math.nan
-    gga_lon_deg: float = math.nan
-    gga_height_m: float = 0.0
-    recv_bytes: int = 4096
+    username: str
+    password: str
+    version: int
+    user_agent: str
+    connect_timeout_s: float
+    read_timeout_s: float
+    backoff_initial_s: float
+    backoff_max_s: float
+    backoff_factor: float
+    max_attempts: int
+    gga_interval_s: float
+    gga_lat_deg: float
+    gga_lon_deg: float
+    gga_height_m: float
+    recv_bytes: int
 
     @property
     def where(self) -> str:
         return f"ntrip://{self.host}:{self.port}/{self.mountpoint}"
-
-
-def load_ntrip_config(path: Path | None = None, overrides: dict[str, Any] | None = None) -> NtripConfig:
-    """The ``ntrip_client`` section of config/receivers.yaml (or ``path``), validated."""
-    path = path or default_config("receivers.yaml")
-    params = load_params(path, NODE, NTRIP_SPECS, overrides)
-    if not params["user_agent"].startswith("NTRIP"):
-        raise ConfigError(f"{path}: {NODE}: key 'user_agent': value {params['user_agent']!r} not allowed; "
-                          "NTRIP casters expect it to start with 'NTRIP'")
-    position = params.pop("gga_position_deg_deg_m")
-    if len(position) not in (0, 3):
-        raise ConfigError(f"{path}: {NODE}: key 'gga_position_deg_deg_m': value {position!r} not allowed; "
-                          "expected [] or [lat deg, lon deg, height m]")
-    if position:
-        params.update(gga_lat_deg=position[0], gga_lon_deg=position[1], gga_height_m=position[2])
-    return NtripConfig(**params)
 
 
 def gga_sentence(lat_deg: float, lon_deg: float, height_m: float, utc: dt.datetime | None = None,

@@ -43,7 +43,13 @@ from insgps_ros.nav.gnss.types import (
     ReceiverRole,
     SignalObservation,
 )
-from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS, from_unix_ns, from_week_tow, resolve_week
+from insgps_ros.nav.gpstime import (
+    DEFAULT_LEAP_SECONDS,
+    GPS_MINUS_BDT_S,
+    from_unix_ns,
+    from_week_tow,
+    resolve_week,
+)
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +57,6 @@ Record = ObservationEpoch | GpsEphemeris | StationPosition
 
 RANGE_MS_M = SPEED_OF_LIGHT_MPS / 1000.0    # one light-millisecond (DF014 ambiguity unit)
 PHASE_ROLLOVER_CYCLES = 1500.0
-GPS_MINUS_BDT_S = 14
 
 # MSM: message number // 10 -> system and the band (RINEX code digit) -> carrier frequency
 MSM_SYSTEMS = {107: GnssSystem.GPS, 109: GnssSystem.GALILEO, 110: GnssSystem.SBAS,

@@ -25,7 +25,6 @@ import time
 import tty
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,65 +32,31 @@ import numpy as np
 from insgps_ros.io.receivers import rtcm3_encode, ubx_encode
 from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris, ObservationEpoch
 from insgps_ros.nav.gpstime import NS_PER_S
-from insgps_ros.params.spec import ParamSpec, default_config, load_params
 
 log = logging.getLogger(__name__)
 
-NODE = "receiver_sim"
-SIM_SPECS = (
-    ParamSpec("realtime_factor", float, 1.0, "1 = real-time pace; larger = faster", 1e-3),
-    ParamSpec("msm_type", int, 7, "RTCM MSM type of the base observations", choices=(4, 5, 6, 7)),
-    ParamSpec("station_id", int, 1, "RTCM reference station id", 0, 4095),
-    ParamSpec("ephemeris_interval_s", float, 30.0, "repeat 1019 / SFRBX subframes every ... s", 1.0),
-    ParamSpec("station_interval_s", float, 10.0, "repeat 1005 every ... s", 1.0),
-    ParamSpec("output_latency_s", float, 0.05, "delay from the epoch to the bytes leaving the receiver (s)",
-              0.0, 1.0),
-    ParamSpec("time_pulse", bool, True, "send TIM-TP once a second"),
-    ParamSpec("nav_pvt", bool, True, "send NAV-PVT with every epoch"),
-    ParamSpec("relposned_baseline_m", float, 1.0, "moving-base antenna separation (m); 0: no RELPOSNED",
-              0.0),
-    ParamSpec("relposned_sigma_deg", float, 0.3, "white noise on the simulated heading (deg)", 0.0),
-    ParamSpec("relposned_min_speed_mps", float, 0.5,
-              "without a heading source, heading = course over ground above this speed (m/s)", 0.0),
-    ParamSpec("seed", int, 5, "random seed of the heading noise"),
-    ParamSpec("tcp_host", str, "127.0.0.1", "address the TCP streamer listens on"),
-    ParamSpec("base_position_deg_deg_m", list, [35.1347, 136.9776, 105.0],
-              "insgps receiver-sim: base antenna [lat deg, lon deg, ellipsoidal height m]", length=3),
-    ParamSpec("vehicle_offset_enu_m", list, [300.0, 400.0, 15.0],
-              "insgps receiver-sim: vehicle start relative to the base, East North Up (m)", length=3),
-    ParamSpec("vehicle_velocity_enu_mps", list, [8.0, -3.0, 0.2],
-              "insgps receiver-sim: constant vehicle velocity, East North Up (m/s)", length=3),
-)
-
-
 @dataclass(frozen=True)
 class SimReceiverConfig:
-    """Epoch rate and errors of the observables: config/gnss.yaml ``gnss_simulation``."""
+    """What the simulated receivers send and when (config/receiver_sim.yaml, loaded by
+    :mod:`insgps_ros.params.receiver_sim`); epoch rate and observable errors are the GPS
+    simulator's (config/gnss_sim.yaml)."""
 
-    realtime_factor: float = 1.0
-    msm_type: int = 7
-    station_id: int = 1
-    ephemeris_interval_s: float = 30.0
-    station_interval_s: float = 10.0
-    output_latency_s: float = 0.05
-    time_pulse: bool = True
-    nav_pvt: bool = True
-    relposned_baseline_m: float = 1.0
-    relposned_sigma_deg: float = 0.3
-    relposned_min_speed_mps: float = 0.5
-    seed: int = 5
-    tcp_host: str = "127.0.0.1"
-    base_position_deg_deg_m: tuple[float, float, float] = (35.1347, 136.9776, 105.0)
-    vehicle_offset_enu_m: tuple[float, float, float] = (300.0, 400.0, 15.0)
-    vehicle_velocity_enu_mps: tuple[float, float, float] = (8.0, -3.0, 0.2)
-
-
-def load_sim_receiver_config(path: Path | None = None,
-                             overrides: dict[str, Any] | None = None) -> SimReceiverConfig:
-    params = load_params(path or default_config("receivers.yaml"), NODE, SIM_SPECS, overrides)
-    for key in ("base_position_deg_deg_m", "vehicle_offset_enu_m", "vehicle_velocity_enu_mps"):
-        params[key] = tuple(params[key])
-    return SimReceiverConfig(**params)
+    realtime_factor: float
+    msm_type: int
+    station_id: int
+    ephemeris_interval_s: float
+    station_interval_s: float
+    output_latency_s: float
+    time_pulse: bool
+    nav_pvt: bool
+    relposned_baseline_m: float
+    relposned_sigma_deg: float
+    relposned_min_speed_mps: float
+    seed: int
+    tcp_host: str
+    base_position_deg_deg_m: tuple[float, float, float]
+    vehicle_offset_enu_m: tuple[float, float, float]
+    vehicle_velocity_enu_mps: tuple[float, float, float]
 
 
 @dataclass(frozen=True, slots=True)

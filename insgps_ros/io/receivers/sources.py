@@ -5,68 +5,21 @@ a pty, a TCP receiver port, an NTRIP caster and a log file share one code path (
 layer). ``read`` returns ``b""`` only at the end of the data: a serial port's read timeout is not
 an end, so the serial source keeps reading until :meth:`LiveSerial.close`.
 
-Config: ``config/receivers.yaml``, sections ``receiver_stream`` (framing limits) and ``gps_parser``
-(which source each receiver role uses, baud rates).
+Which source each receiver role uses, baud rates and timeouts: config/gps_parser.yaml
+(:mod:`insgps_ros.params.gps_parser`).
 """
 
 from __future__ import annotations
 
 import socket
 import threading
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from insgps_ros.io.errors import DataError
-from insgps_ros.params.spec import ConfigError, ParamSpec, default_config, load_params
 
-STREAM_NODE = "receiver_stream"
-STREAM_SPECS = (
-    ParamSpec("max_ubx_payload_bytes", int, 8192, "longest UBX payload accepted (bytes)", 16, 65535),
-    ParamSpec("max_nmea_bytes", int, 512, "longest NMEA sentence accepted (bytes)", 82, 4096),
-    ParamSpec("read_chunk_bytes", int, 4096, "bytes asked from the source per read", 1),
-    ParamSpec("leap_seconds", int, 18, "GPS - UTC (s) until the receiver reports it", 0, 100),
-    ParamSpec("connect_timeout_s", float, 10.0, "TCP source connect timeout (s)", 0.01),
-)
-PARSER_NODE = "gps_parser"
-PARSER_SPECS = (
-    ParamSpec("remote_source", str, "serial:/dev/ttyACM0", "vehicle receiver source"),
-    ParamSpec("remote_baud", int, 460800, "vehicle receiver baud rate", 1200),
-    ParamSpec("master_source", str, "ntrip", "base station source"),
-    ParamSpec("master_baud", int, 115200, "base receiver baud rate (serial sources)", 1200),
-    ParamSpec("heading_source", str, "", "moving-base heading receiver source (empty: none)"),
-    ParamSpec("heading_baud", int, 460800, "heading receiver baud rate", 1200),
-    ParamSpec("serial_timeout_s", float, 0.05, "serial read timeout: the latency added to a frame (s)",
-              0.001, 5.0),
-)
-
-
-@dataclass(frozen=True)
-class StreamSettings:
-    max_ubx_payload_bytes: int = 8192
-    max_nmea_bytes: int = 512
-    read_chunk_bytes: int = 4096
-    leap_seconds: int = 18
-    connect_timeout_s: float = 10.0
-
-
-def load_stream_settings(path: Path | None = None, overrides: dict[str, Any] | None = None) -> StreamSettings:
-    return StreamSettings(**load_params(path or default_config("receivers.yaml"), STREAM_NODE, STREAM_SPECS,
-                                        overrides))
-
-
-def load_parser_settings(path: Path | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The ``gps_parser`` section, each source spec checked for its form."""
-    path = path or default_config("receivers.yaml")
-    params = load_params(path, PARSER_NODE, PARSER_SPECS, overrides)
-    for key in ("remote_source", "master_source", "heading_source"):
-        if params[key]:
-            try:
-                parse_source(params[key])
-            except DataError as err:
-                raise ConfigError(f"{path}: {PARSER_NODE}: key {key!r}: {err}") from err
-    return params
-
+if TYPE_CHECKING:
+    from insgps_ros.io.receivers.ntrip import NtripConfig
 
 class ByteSource(Protocol):
     def read(self, n: int, /) -> bytes: ...
@@ -144,10 +97,10 @@ class _SocketSource:
 
 
 class _NtripSource:
-    def __init__(self) -> None:
-        from insgps_ros.io.receivers.ntrip import NtripClient, load_ntrip_config
+    def __init__(self, config: NtripConfig) -> None:
+        from insgps_ros.io.receivers.ntrip import NtripClient
 
-        self._client = NtripClient(load_ntrip_config())
+        self._client = NtripClient(config)
         self._stream = self._client.stream()
         self.name = self._client.config.where
 
@@ -173,9 +126,10 @@ class _FileSource:
         self._fh.close()
 
 
-def open_source(spec: str, baud: int = 115200, timeout_s: float = 0.05,
-                connect_timeout_s: float = 10.0) -> ByteSource:
-    """Open a source named by ``spec`` (see module docstring); ``timeout_s``: serial read timeout."""
+def open_source(spec: str, baud: int, timeout_s: float, connect_timeout_s: float,
+                ntrip: NtripConfig | None = None) -> ByteSource:
+    """Open a source named by ``spec`` (see module docstring); ``timeout_s``: serial read timeout,
+    ``ntrip``: the client settings of an ``ntrip`` source."""
     kind, target = parse_source(spec)
     if kind == "serial":
         return LiveSerial(target, baud, timeout_s)
@@ -183,5 +137,7 @@ def open_source(spec: str, baud: int = 115200, timeout_s: float = 0.05,
         host, _, port = target.rpartition(":")
         return _SocketSource(host, int(port), connect_timeout_s)
     if kind == "ntrip":
-        return _NtripSource()
+        if ntrip is None:
+            raise DataError(f"source {spec!r}: no NTRIP client settings given")
+        return _NtripSource(ntrip)
     return _FileSource(target)

@@ -21,7 +21,7 @@ Counting rules (what the numbers mean):
   inside its claimed span; ``<proto>_truncated``: an intact frame (or the end of the stream) starts
   inside its claimed span — the frame was cut short. Failed headers inside the span of an already
   counted bad frame are not counted again (a corrupt UBX payload holds spurious ``0xd3`` and ``$``).
-- ``ubx_too_long``: a UBX length above ``max_ubx_payload_bytes`` (bounds the latency a false header
+- ``ubx_too_long``: a UBX length above :data:`MAX_UBX_PAYLOAD_BYTES` (bounds the latency a false header
   can add on a live stream); ``nmea_bad_character``: a non-printable byte before the line end;
   ``nmea_no_checksum``: a line without ``*hh``; ``nmea_too_long``: no line end within the limit.
 - ``<proto>_undecodable``: the checksum holds but the library cannot parse the payload (unknown
@@ -147,6 +147,14 @@ class _Failed:
     truncatable: bool = True        # False for kinds that are final (too long, bad character)
 
 
+# Longest UBX payload accepted: RXM-RAWX with 255 signals, 16 + 32 * 255 = 8176 bytes, is the
+# longest message a receiver sends here. A false header claims any length up to 65535; the
+# decoder waits for that many bytes before it can reject it, so the bound is a live stream's
+# latency bound too.
+MAX_UBX_PAYLOAD_BYTES = 8192
+# NMEA 0183 allows 82 characters; proprietary sentences run longer.
+MAX_NMEA_BYTES = 512
+
 # a frame, a failed candidate, or None for "need more bytes"
 _TryResult = tuple[Protocol, bytes] | _Failed | None
 
@@ -155,11 +163,11 @@ class FrameDecoder:
     """Push bytes in with :meth:`feed`, get intact frames out; :meth:`flush` at the end of a stream.
 
     ``parse``: hand each intact frame to pyubx2 / pyrtcm / pynmeagps (else ``message`` is None).
-    Limits (config ``receivers.yaml``): ``max_ubx_payload_bytes``, ``max_nmea_bytes``.
+    Limits: :data:`MAX_UBX_PAYLOAD_BYTES`, :data:`MAX_NMEA_BYTES` (smaller ones for tests).
     """
 
-    def __init__(self, *, parse: bool = True, max_ubx_payload_bytes: int = 8192,
-                 max_nmea_bytes: int = 512, name: str = "stream") -> None:
+    def __init__(self, *, parse: bool = True, max_ubx_payload_bytes: int = MAX_UBX_PAYLOAD_BYTES,
+                 max_nmea_bytes: int = MAX_NMEA_BYTES, name: str = "stream") -> None:
         self.parse = parse
         self.max_ubx_payload = max_ubx_payload_bytes
         self.max_nmea = max_nmea_bytes

@@ -8,30 +8,19 @@ Time systems (RINEX 3.04 section 3.7, RINEX 2.11 section 9.1): GPS, QZS, IRN and
 taken as GPS time (QZSST and IRNWT are steered to GPST; GST differs from GPST by the broadcast
 GGTO, a few ns, below the 100 ns resolution of a RINEX observation time tag). BDT = GPST - 14 s.
 GLO (RINEX writes GLONASS time tags in UTC(SU), not Moscow time) and UTC need GPS - UTC leap
-seconds, taken from the table below (IERS Bulletin C), not from the file's LEAP SECONDS record,
-which some writers leave stale.
+seconds, taken from the table of :mod:`insgps_ros.nav.gpstime` (IERS Bulletin C), not from the
+file's LEAP SECONDS record, which some writers leave stale.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 
-from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.nav.gpstime import GPS_MINUS_BDT_S, NS_PER_S, leap_seconds_at
 
 _GPS_EPOCH_ORDINAL = dt.date(1980, 1, 6).toordinal()
 NS_PER_DAY = 86_400 * NS_PER_S
-BDT_TO_GPS_NS = 14 * NS_PER_S
-
-# (first UTC day in force, GPS - UTC in s). IERS Bulletin C 70 (July 2025): no leap second before
-# 2026-06-30. Dates after the table's end use its last value.
-_LEAP_SECONDS: tuple[tuple[dt.date, int], ...] = (
-    (dt.date(1981, 7, 1), 1), (dt.date(1982, 7, 1), 2), (dt.date(1983, 7, 1), 3),
-    (dt.date(1985, 7, 1), 4), (dt.date(1988, 1, 1), 5), (dt.date(1990, 1, 1), 6),
-    (dt.date(1991, 1, 1), 7), (dt.date(1992, 7, 1), 8), (dt.date(1993, 7, 1), 9),
-    (dt.date(1994, 7, 1), 10), (dt.date(1996, 1, 1), 11), (dt.date(1997, 7, 1), 12),
-    (dt.date(1999, 1, 1), 13), (dt.date(2006, 1, 1), 14), (dt.date(2009, 1, 1), 15),
-    (dt.date(2012, 7, 1), 16), (dt.date(2015, 7, 1), 17), (dt.date(2017, 1, 1), 18),
-)
+BDT_TO_GPS_NS = GPS_MINUS_BDT_S * NS_PER_S
 
 # Time systems whose tags are GPS time to RINEX resolution.
 GPS_LIKE = frozenset({"GPS", "GAL", "QZS", "IRN"})
@@ -39,17 +28,6 @@ KNOWN_TIME_SYSTEMS = GPS_LIKE | {"BDT", "GLO", "UTC"}
 # Default time system of a single-system file (RINEX 3.04 table A2 "TIME OF FIRST OBS").
 DEFAULT_TIME_SYSTEM = {"G": "GPS", "R": "GLO", "E": "GAL", "C": "BDT", "J": "QZS", "I": "IRN",
                        "S": "GPS", " ": "GPS"}
-
-
-def leap_seconds_at(day: dt.date) -> int:
-    """GPS - UTC in whole seconds on a UTC calendar day."""
-    leap = 0
-    for start, value in _LEAP_SECONDS:
-        if day >= start:
-            leap = value
-        else:
-            break
-    return leap
 
 
 def seconds_text_to_ns(text: str) -> int:

@@ -39,7 +39,7 @@ _F14_MAX = 9_999_999_999.999
 
 @dataclass
 class ObsHeaderInfo:
-    """What the header says about the site and the equipment (config/receivers.yaml, CLI options)."""
+    """What the header says about the site and the equipment (CLI options)."""
 
     marker_name: str = "UNKNOWN"
     marker_type: str = "NON_GEODETIC"

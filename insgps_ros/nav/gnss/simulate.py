@@ -5,7 +5,7 @@ metres, m/s), a static master position and real broadcast ephemerides, produce t
 :class:`ObservationEpoch` streams both receivers would record: L1 C/A pseudorange (m), carrier
 phase (cycles) and Doppler (Hz, RINEX sign), with C/N0.
 
-Error model (every magnitude from config/gnss.yaml, node ``gnss_simulation``):
+Error model (every magnitude from config/gnss_sim.yaml):
 
 - Receiver clocks: two-state model (bias, drift) driven by white noise of the given spectral
   densities; epochs are tagged on the receiver's own clock at round times, so the true reception
@@ -77,7 +77,7 @@ class ClockConfig:
 
 @dataclass(frozen=True, slots=True)
 class SimulationConfig:
-    """Magnitudes of the simulated errors (config/gnss.yaml, node ``gnss_simulation``)."""
+    """Magnitudes of the simulated errors (config/gnss_sim.yaml)."""
 
     seed: int
     interval_s: float

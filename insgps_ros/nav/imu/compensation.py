@@ -29,7 +29,7 @@ dynamics are below a few Hz.
 Cut-off: the thesis gives none. 25 Hz passes vehicle dynamics (< 5 Hz; droop < 0.001 dB, delay
 flat to 0.3 ms there) and, with the 10-sample average (zeros at multiples of 64 Hz), attenuates
 the 260 Hz fork lines by about 100 dB (they alias to 4 Hz at 64 Hz output) and noise above the
-32 Hz output Nyquist by > 10 dB. Figures: benchmarks/bench_ins.py; config/compensation.yaml.
+32 Hz output Nyquist by > 10 dB. Figures: benchmarks/bench_ins.py; config/mechanization.yaml.
 
 Units: SI and rad inside; polynomial coefficients in SI (rad/s, m/s^2 per °C^i).
 """
@@ -246,7 +246,7 @@ def _poly_array(p: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class SensorCompensation:
-    """Calibration applied to the 64 Hz means (config/compensation.yaml), SI units.
+    """Calibration applied to the 64 Hz means (config/mechanization.yaml), SI units.
 
     ``gyro_drift_poly[i, k]``: coefficient of (T - temp_ref_C)^k of gyro i's drift, rad/s per °C^k;
     ``accel_bias_poly`` likewise in m/s^2. ``gyro_error`` and ``accel_error``: E of eqs. 3.5, 3.4.

@@ -25,7 +25,7 @@ Then volts = scale_V_per_unit * units + offset_V (the channel calibration, :clas
 and the DAQ (Table 2.3): bipolar range ±range_V / gain, 16-bit, rounded and clipped.
 The temperature channel reads T with its own small noise.
 
-Every default lives in config/motionpak.yaml with its source (thesis table/section, or "assumed").
+Every default lives in config/imu_sim.yaml with its source (thesis table/section, or "assumed").
 Random draws come from independent streams spawned from one seed, each drawn in time order, so a
 run is reproducible from its seed regardless of block sizes.
 """

@@ -25,9 +25,9 @@ from insgps_ros.io.receivers.ntrip import (
     NtripConfig,
     NtripError,
     gga_sentence,
-    load_ntrip_config,
 )
 from insgps_ros.io.receivers.stream import iter_frames, nmea_checksum
+from insgps_ros.params.gps_parser import load_gps_parser
 from insgps_ros.params.spec import ConfigError
 
 SOURCETABLE = (b"STR;BASE;Test;RTCM 3.0;1004(1),1005(10);2;GPS;TEST;USA;40.0;-105.0;0;0;x;none;B;N;0;\r\n"
@@ -130,9 +130,10 @@ def caster(receivers_dir: Path) -> Iterator[tuple[CasterState, int]]:
 
 
 def config(port: int, **changes: object) -> NtripConfig:
-    base = NtripConfig(host="127.0.0.1", port=port, mountpoint="BASE", username="rover", password="secret",
-                       connect_timeout_s=2.0, read_timeout_s=0.5, backoff_initial_s=0.05, backoff_max_s=0.2,
-                       max_attempts=6)
+    base = replace(load_gps_parser().ntrip, host="127.0.0.1", port=port, mountpoint="BASE", username="rover",
+                   password="secret", version=2, connect_timeout_s=2.0, read_timeout_s=0.5,
+                   backoff_initial_s=0.05, backoff_max_s=0.2, backoff_factor=2.0, max_attempts=6,
+                   gga_interval_s=0.0)
     return replace(base, **changes)  # type: ignore[arg-type]
 
 
@@ -243,10 +244,11 @@ def test_chunked_decoder_any_split() -> None:
         assert out == b"abc" + b"\xd3\x00\x13" * 40 + b"z" and dec.finished
 
 
-def test_config_file_is_valid_and_checked(tmp_path: Path) -> None:
-    cfg = load_ntrip_config()
+def test_config_file_is_valid_and_checked() -> None:
+    cfg = load_gps_parser().ntrip
     assert cfg.version in (1, 2) and cfg.backoff_max_s >= cfg.backoff_initial_s
-    bad = tmp_path / "r.yaml"
-    bad.write_text("ntrip_client:\n  ros__parameters:\n    version: 3\n")
-    with pytest.raises(ConfigError, match=r"r.yaml: ntrip_client: key 'version': value 3 not allowed"):
-        load_ntrip_config(bad)
+    with pytest.raises(ConfigError,
+                       match=r"gps_parser.yaml: gps_parser: key .ntrip_version.: value 3 not allowed"):
+        load_gps_parser(overrides={"ntrip_version": 3})
+    with pytest.raises(ConfigError, match=r"key 'ntrip_user_agent': value 'curl' not allowed"):
+        load_gps_parser(overrides={"ntrip_user_agent": "curl"})

@@ -24,7 +24,6 @@ from insgps_ros.io.receivers.sim import (
     SimReceiverConfig,
     TcpStreamer,
     base_stream,
-    load_sim_receiver_config,
     open_pty,
     pty_writer,
     stream_paced,
@@ -37,7 +36,9 @@ from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.simulate import SimulationResult, simulate
 from insgps_ros.nav.gnss.types import AntennaHeading, GpsEphemeris, ObservationEpoch, ReceiverRole, TimePulse
 from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
-from insgps_ros.params.gnss import load_gnss_settings, load_simulation_config
+from insgps_ros.params.gnss import load_gnss_settings
+from insgps_ros.params.gnss_sim import load_simulation_config
+from insgps_ros.params.receiver_sim import load_sim_receiver_config
 
 STATIC_PAIR = Path(__file__).resolve().parents[4] / "shared" / "data" / "static_pair"
 START_NS = from_week_tow(2320, 116400.0)           # inside the validity of base.nav's GPS sets

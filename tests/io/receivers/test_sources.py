@@ -12,13 +12,9 @@ from insgps_ros.cli import main
 from insgps_ros.io.errors import DataError
 from insgps_ros.io.receivers.decoder import ReceiverDecoder, records
 from insgps_ros.io.receivers.sim import TcpStreamer, Timed, open_pty, pty_writer
-from insgps_ros.io.receivers.sources import (
-    load_parser_settings,
-    load_stream_settings,
-    open_source,
-    parse_source,
-)
-from insgps_ros.io.receivers.stream import iter_frames
+from insgps_ros.io.receivers.sources import open_source, parse_source
+from insgps_ros.io.receivers.stream import MAX_UBX_PAYLOAD_BYTES, iter_frames
+from insgps_ros.params.gps_parser import load_gps_parser
 from insgps_ros.params.spec import ConfigError
 
 
@@ -31,21 +27,19 @@ def test_source_specs() -> None:
             parse_source(bad)
 
 
-def test_config_sections(tmp_path: Path) -> None:
-    assert load_stream_settings().max_ubx_payload_bytes >= 8176      # RXM-RAWX with 255 signals
-    load_parser_settings()
-    bad = tmp_path / "r.yaml"
-    bad.write_text('gps_parser:\n  ros__parameters:\n    remote_source: "usb0"\n')
+def test_config_sections() -> None:
+    assert MAX_UBX_PAYLOAD_BYTES >= 16 + 32 * 255      # RXM-RAWX with 255 signals
+    load_gps_parser()
     with pytest.raises(ConfigError,
-                       match=r"r.yaml: gps_parser: key 'remote_source': source 'usb0' not understood"):
-        load_parser_settings(bad)
+                       match=r"gps_parser.yaml: gps_parser: key 'remote_source': source 'usb0' not "):
+        load_gps_parser(overrides={"remote_source": "usb0"})
 
 
 def test_serial_source_on_a_pty(receivers_dir: Path) -> None:
     """A pty stands in for a USB receiver: LiveSerial waits across read timeouts, ends on close."""
     data = (receivers_dir / "ubx" / "pygpsdata-MIXED.log").read_bytes()
     fd, path = open_pty()
-    source = open_source(f"serial:{path}", 115200, 0.05)
+    source = open_source(f"serial:{path}", 115200, 0.05, 10.0)
     got = bytearray()
 
     def reader() -> None:
@@ -74,7 +68,7 @@ def test_tcp_source(receivers_dir: Path) -> None:
     messages = [Timed(i * 1_000_000, f, "rtcm") for i, f in enumerate(frames)]
     streamer = TcpStreamer(messages, realtime_factor=100.0).start()
     host, port = streamer.address
-    source = open_source(f"tcp:{host}:{port}")
+    source = open_source(f"tcp:{host}:{port}", 115200, 0.05, 10.0)
     decoder = ReceiverDecoder()
     got = list(records(source, decoder=decoder))
     source.close()
@@ -84,9 +78,9 @@ def test_tcp_source(receivers_dir: Path) -> None:
 
 def test_missing_things_are_reported() -> None:
     with pytest.raises(DataError, match=r"/nonexistent/x\.ubx: cannot open receiver log"):
-        open_source("file:/nonexistent/x.ubx")
+        open_source("file:/nonexistent/x.ubx", 115200, 0.05, 10.0)
     with pytest.raises(DataError, match="serial port /dev/nonexistent"):
-        open_source("serial:/dev/nonexistent")
+        open_source("serial:/dev/nonexistent", 115200, 0.05, 10.0)
 
 
 def test_receivers_cli_on_a_log(receivers_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:

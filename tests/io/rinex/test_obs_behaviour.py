@@ -23,9 +23,9 @@ from insgps_ros.io.errors import DataError
 from insgps_ros.io.rinex import read_nav, read_obs, read_obs_header
 from insgps_ros.io.rinex import source as rinex_source
 from insgps_ros.io.rinex.codes import carrier_frequency_hz, rinex2_to_rinex3
-from insgps_ros.io.rinex.timesys import leap_seconds_at, seconds_text_to_ns, to_gps_ns
+from insgps_ros.io.rinex.timesys import seconds_text_to_ns, to_gps_ns
 from insgps_ros.nav.gnss.types import GPS_L1_HZ, GPS_L2_HZ, GnssSystem
-from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
+from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow, leap_seconds_at
 
 from .synth import epoch2, epoch3, field, hdr, obs2_header, obs3_header, sat_lines2
 

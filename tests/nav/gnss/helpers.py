@@ -17,7 +17,8 @@ from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.simulate import ClockConfig, SimulationConfig, SimulationResult, simulate
 from insgps_ros.nav.gnss.types import FloatArray
 from insgps_ros.nav.gpstime import from_week_tow
-from insgps_ros.params.gnss import GnssSettings, load_gnss_settings, load_simulation_config
+from insgps_ros.params.gnss import GnssSettings, load_gnss_settings
+from insgps_ros.params.gnss_sim import load_simulation_config
 
 DATA = Path(__file__).resolve().parents[3].parent / "shared" / "data"
 STATIC_PAIR = DATA / "static_pair"

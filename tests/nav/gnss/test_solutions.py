@@ -164,7 +164,7 @@ def test_pipeline_through_an_urban_run_with_an_outage() -> None:
     steering, 2 ms tag offset) plus a building mask and a 5 s outage of the remote: no solution
     during the outage, DGPS again right after it, errors within a few formal sigmas."""
     from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions
-    from insgps_ros.params.gnss import load_simulation_config
+    from insgps_ros.params.gnss_sim import load_simulation_config
 
     s = helpers.settings()
     cfg = dataclasses.replace(load_simulation_config(),

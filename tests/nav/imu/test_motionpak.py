@@ -9,7 +9,7 @@ from insgps_ros.nav import trajectory as tr
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.imu import compensation as cp
 from insgps_ros.nav.imu import motionpak as mp
-from insgps_ros.params import imu as imu_params
+from insgps_ros.params import imu_sampler, imu_sim
 
 T_NS = 1_562_500
 D2R = np.pi / 180
@@ -18,8 +18,8 @@ D2R = np.pi / 180
 @pytest.fixture(scope="module")
 def static_default() -> tuple[np.ndarray, np.ndarray, mp.MotionPakSimulator]:
     """10 s static with the shipped model and channels, in engineering units and volts."""
-    model = imu_params.load_motionpak_model()
-    channels, daq = imu_params.load_channels()
+    model = imu_sim.load_motionpak_model()
+    channels, daq = imu_sampler.load_channels()
     traj = tr.static_trajectory(10.0)
     ns = traj.sample_times_ns(640.0)[:6400]
     truth = traj.sample_gps(ns)
@@ -64,8 +64,8 @@ def test_white_noise_density_convention() -> None:
 
 
 def test_warm_up_temperature_and_channel() -> None:
-    model = imu_params.load_motionpak_model()
-    channels, _ = imu_params.load_channels()
+    model = imu_sim.load_motionpak_model()
+    channels, _ = imu_sampler.load_channels()
     sim = mp.MotionPakSimulator(model, channels, power_on_gps_ns=0)
     t = np.array([0, 1800, 3600 * 10], dtype=np.int64) * 10**9
     np.testing.assert_allclose(sim.temperature_C(t), [20.0, 20.0 + 15 * (1 - np.exp(-1)), 35.0], atol=1e-6)
@@ -100,8 +100,8 @@ def test_daq_quantization_of_table_2_3() -> None:
 
 
 def test_chunking_does_not_change_the_stream() -> None:
-    model = imu_params.load_motionpak_model()
-    channels, daq = imu_params.load_channels()
+    model = imu_sim.load_motionpak_model()
+    channels, daq = imu_sampler.load_channels()
     n = 3000
     ns = np.arange(n, dtype=np.int64) * T_NS
     w = np.tile([0.0, 0.0, 7e-5], (n, 1))
@@ -115,7 +115,7 @@ def test_chunking_does_not_change_the_stream() -> None:
 
 
 def test_shipped_defaults_respect_table_2_2() -> None:
-    m = imu_params.load_motionpak_model()
+    m = imu_sim.load_motionpak_model()
     assert np.all(np.abs(m.gyro_drift_poly[:, 0]) < 1.8 * D2R)             # bias < 1.8 deg/s
     assert np.all(np.abs(m.accel_bias_poly[:, 0]) < 12.5 * 9.80665e-3)     # zero-g bias < 12.5 mg
     assert np.all(np.abs(m.accel_bias_poly[:, 1]) < 0.1 * 9.80665e-3)      # T.C. < 0.1 mg/°C
@@ -153,7 +153,7 @@ def test_bias_instability_is_a_bounded_gauss_markov_process() -> None:
 
 def test_shipped_bias_instability_inside_table_2_2_short_term() -> None:
     """Change over 100 s of the shipped process: sigma sqrt(2 (1 - exp(-100/tau))) < 0.005 deg/s."""
-    m = imu_params.load_motionpak_model()
+    m = imu_sim.load_motionpak_model()
     change = m.gyro_bias_gm_sigma_radps * np.sqrt(2 * (1 - np.exp(-100.0 / m.bias_gm_time_constant_s)))
     assert np.all(change / D2R < 0.005)
     total = np.hypot(m.gyro_bias_gm_sigma_radps, m.gyro_turn_on_sigma_radps) / D2R * 3600

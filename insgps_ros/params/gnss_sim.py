@@ -1,0 +1,127 @@
+"""Offline tool ``gnss_sim`` (config/gnss_sim.yaml): magnitudes of the GPS observable simulator.
+
+Builds :class:`insgps_ros.nav.gnss.simulate.SimulationConfig`. Degrees in the file, radians in
+the core.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+from insgps_ros.nav.gnss.propagation import StandardAtmosphere
+from insgps_ros.nav.gnss.simulate import ClockConfig, SimulationConfig
+from insgps_ros.params.files import config_path
+from insgps_ros.params.spec import Params, ParamSpec, load_node
+
+NODE = "gnss_sim"
+FILE = "gnss_sim.yaml"
+
+
+def _f(
+    name: str, unit: str, description: str, minimum: float | None = None, maximum: float | None = None
+) -> ParamSpec:
+    return ParamSpec(name, float, unit, description, minimum, maximum)
+
+
+SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("seed", int, "", "random seed", 0),
+    _f("interval_s", "s", "epoch interval", 0.01, 60.0),
+    _f("elevation_mask_deg", "deg", "tracking elevation mask", 0.0, 60.0),
+    *(
+        spec
+        for who in ("remote", "master")
+        for spec in (
+            _f(f"{who}_clock_initial_bias_s", "s", f"{who} clock bias at start", -1.0, 1.0),
+            _f(f"{who}_clock_initial_drift_sps", "s/s", f"{who} clock drift at start", -1e-4, 1e-4),
+            _f(f"{who}_clock_bias_psd_s2ps", "s^2/s", f"{who} white frequency noise PSD", 0.0, 1e-10),
+            _f(f"{who}_clock_drift_psd_s2ps3", "s^2/s^3", f"{who} random-walk frequency PSD", 0.0, 1e-10),
+            ParamSpec(f"{who}_clock_ms_steering", bool, "", f"{who} clock stepped by 1 ms at 0.5 ms"),
+        )
+    ),
+    _f("master_tag_offset_s", "s", "master time tags minus remote time tags", -1.0, 1.0),
+    _f("iono_scale", "", "true ionosphere / broadcast Klobuchar", 0.0, 10.0),
+    _f("true_pressure_sea_level_hpa", "hPa", "true sea-level pressure", 800.0, 1100.0),
+    _f("true_temperature_sea_level_degc", "degC", "true sea-level temperature", -60.0, 60.0),
+    _f("true_relative_humidity", "", "true relative humidity (0..1)", 0.0, 1.0),
+    _f("true_lapse_rate_k_per_m", "K/m", "true lapse rate", 0.0, 0.02),
+    _f("code_sigma_floor_m", "m", "code noise floor", 0.0, 100.0),
+    _f("code_sigma_elevation_m", "m", "code noise / sin(el) term", 0.0, 100.0),
+    _f("phase_sigma_floor_m", "m", "carrier noise floor", 0.0, 1.0),
+    _f("phase_sigma_elevation_m", "m", "carrier noise / sin(el) term", 0.0, 1.0),
+    _f("doppler_sigma_floor_mps", "m/s", "Doppler noise floor", 0.0, 10.0),
+    _f("doppler_sigma_elevation_mps", "m/s", "Doppler noise / sin(el) term", 0.0, 10.0),
+    _f("code_multipath_sigma_m", "m", "code multipath sigma at zenith", 0.0, 100.0),
+    _f("phase_multipath_sigma_m", "m", "carrier multipath sigma at zenith", 0.0, 1.0),
+    _f("multipath_correlation_s", "s", "multipath correlation time", 0.1, 1e5),
+    _f("cn0_zenith_dbhz", "dB-Hz", "C/N0 at the zenith", 0.0, 70.0),
+    _f("cn0_horizon_dbhz", "dB-Hz", "C/N0 at the horizon", 0.0, 70.0),
+    ParamSpec("building_mask_deg", list, "deg", "(azimuth from, azimuth to, minimum elevation) triples"),
+    ParamSpec("remote_outages_s", list, "s", "(start, end) pairs from the first epoch"),
+)
+
+
+def build(p: Params) -> SimulationConfig:
+    def clock(who: str) -> ClockConfig:
+        return ClockConfig(
+            p.number(f"{who}_clock_initial_bias_s"),
+            p.number(f"{who}_clock_initial_drift_sps"),
+            p.number(f"{who}_clock_bias_psd_s2ps"),
+            p.number(f"{who}_clock_drift_psd_s2ps3"),
+            p.flag(f"{who}_clock_ms_steering"),
+        )
+
+    mask = p.numbers("building_mask_deg")
+    if len(mask) % 3:
+        raise p.error(
+            "building_mask_deg",
+            f"value {mask!r} not allowed; expected (azimuth from, azimuth to, minimum elevation) triples",
+        )
+    outages = p.numbers("remote_outages_s")
+    if len(outages) % 2 or any(b <= a for a, b in zip(outages[::2], outages[1::2], strict=True)):
+        raise p.error(
+            "remote_outages_s", f"value {outages!r} not allowed; expected (start, end) pairs with end > start"
+        )
+    return SimulationConfig(
+        seed=p.integer("seed"),
+        interval_s=p.number("interval_s"),
+        elevation_mask_rad=math.radians(p.number("elevation_mask_deg")),
+        remote_clock=clock("remote"),
+        master_clock=clock("master"),
+        master_tag_offset_s=p.number("master_tag_offset_s"),
+        iono_scale=p.number("iono_scale"),
+        true_atmosphere=StandardAtmosphere(
+            p.number("true_pressure_sea_level_hpa"),
+            p.number("true_temperature_sea_level_degc"),
+            p.number("true_relative_humidity"),
+            p.number("true_lapse_rate_k_per_m"),
+        ),
+        code_sigma_floor_m=p.number("code_sigma_floor_m"),
+        code_sigma_elevation_m=p.number("code_sigma_elevation_m"),
+        phase_sigma_floor_m=p.number("phase_sigma_floor_m"),
+        phase_sigma_elevation_m=p.number("phase_sigma_elevation_m"),
+        doppler_sigma_floor_mps=p.number("doppler_sigma_floor_mps"),
+        doppler_sigma_elevation_mps=p.number("doppler_sigma_elevation_mps"),
+        code_multipath_sigma_m=p.number("code_multipath_sigma_m"),
+        phase_multipath_sigma_m=p.number("phase_multipath_sigma_m"),
+        multipath_correlation_s=p.number("multipath_correlation_s"),
+        cn0_zenith_dbhz=p.number("cn0_zenith_dbhz"),
+        cn0_horizon_dbhz=p.number("cn0_horizon_dbhz"),
+        building_mask=tuple(
+            (
+                math.radians(mask[i]) % (2 * math.pi),
+                math.radians(mask[i + 1]) % (2 * math.pi),
+                math.radians(mask[i + 2]),
+            )
+            for i in range(0, len(mask), 3)
+        ),
+        remote_outages_s=tuple((outages[i], outages[i + 1]) for i in range(0, len(outages), 2)),
+    )
+
+
+def load_simulation_config(
+    path: Path | None = None, overrides: Mapping[str, object] | None = None
+) -> SimulationConfig:
+    """Simulator magnitudes of ``path`` (default config/gnss_sim.yaml)."""
+    return build(load_node(path or config_path(FILE), NODE, SPECS, overrides))
