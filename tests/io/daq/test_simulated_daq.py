@@ -25,7 +25,8 @@ from insgps_ros.nav.imu.motionpak import DaqConfig, MotionPakModel, MotionPakSim
 from insgps_ros.nav.timing import ClockStatus, DisciplineSettings, Timebase, TimebaseSettings
 from insgps_ros.nav.timing.oscillator import OscillatorSettings
 from insgps_ros.nav.trajectory import van_trajectory
-from insgps_ros.params.imu import load_channels, load_motionpak_model
+from insgps_ros.params.imu_sampler import load_channels
+from insgps_ros.params.imu_sim import load_motionpak_model
 
 EPOCH = 2320 * 604_800 * NS_PER_S + 30_000 * NS_PER_S
 JITTER_NS = 50_000.0
