@@ -94,6 +94,7 @@ def walk_figures() -> dict[str, object]:
     from insgps_ros.io.receivers.logs import log_records
     from insgps_ros.io.receivers.types import ReceiverFix
     from insgps_ros.nav import earth
+    from insgps_ros.nav.gnss.solutions import cov_enu
     from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch, ReceiverRole
 
     records = list(log_records(WALK / "gnss_1730.ubx", ReceiverRole.REMOTE, "walk"))
@@ -107,11 +108,18 @@ def walk_figures() -> dict[str, object]:
         reference[t] = earth.geodetic_to_ecef(lat, lon, h_msl + separation[near])
     solutions, sols, failures = _spp(epochs, ephemerides)
     enu = _enu_errors(solutions, reference)
+    sigma_by_time = {s.gps_ns: np.sqrt(np.diag(cov_enu(s.cov_e[:3, :3], s.pos_e))) for s in sols}
+    matched = [t for t, _ in solutions if len(_enu_errors([(t, sigma_by_time[t])], reference))]
+    sigmas = np.array([sigma_by_time[t] for t in matched])
+    within = {f"within_2sigma_{axis}": round(float(np.mean(np.abs(enu[:, i]) <= 2 * sigmas[:, i])), 3)
+              for i, axis in enumerate("enu")}
+    within.update({f"formal_sigma_{axis}_m": round(float(sigmas[:, i].mean()), 3)
+                   for i, axis in enumerate("enu")})
     pvt_e = [(t, earth.geodetic_to_ecef(f.lat_rad, f.lon_rad, f.height_m)) for t, f in pvt.items()]
     pvt_enu = _enu_errors(pvt_e, reference)
     return {
         "rawx_epochs": len(epochs), "gps_ephemerides_from_sfrbx": sorted(e.prn for e in ephemerides),
-        "spp_vs_receiver_rtk": _stats(enu), "spp_failed_epochs": failures["no solution"],
+        "spp_vs_receiver_rtk": {**_stats(enu), **within}, "spp_failed_epochs": failures["no solution"],
         "spp_median_pdop": round(float(np.median([s.dops.pdop for s in sols])), 2),
         "spp_satellites": sorted({len(s.prns) for s in sols}),
         "nav_pvt_vs_pos_file_horizontal_rms_m": _stats(pvt_enu)["horizontal_rms_m"],

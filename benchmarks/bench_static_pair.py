@@ -69,6 +69,17 @@ def _stats(errors_l: np.ndarray, prefix: str, unit: str) -> dict[str, Any]:
     return out
 
 
+def _coverage(errors_l: np.ndarray, sigmas_l: np.ndarray, prefix: str) -> dict[str, Any]:
+    """Mean formal sigma and the share of errors within 2 sigma, per E/N/U axis (honest sigmas:
+    about 0.95)."""
+    out: dict[str, Any] = {}
+    for i, axis in enumerate("enu"):
+        out[f"{prefix}_formal_sigma_{axis}_m"] = round(float(sigmas_l[:, i].mean()), 4)
+        inside = np.abs(errors_l[:, i]) <= 2 * sigmas_l[:, i]
+        out[f"{prefix}_within_2sigma_{axis}"] = round(float(np.mean(inside)), 3)
+    return out
+
+
 def run() -> dict[str, Any]:
     if not DATA.is_dir():
         raise FileNotFoundError(f"{DATA} is absent")
@@ -95,6 +106,8 @@ def run() -> dict[str, Any]:
         vel = np.array([rot @ s.vel_e for s in sols if s.vel_e is not None])
         figures[f"spp_{name}_epochs"] = len(sols)
         figures.update(_stats(pos, f"spp_{name}", "m"))
+        sigmas = np.array([np.sqrt(np.diag(cov_enu(s.pos_cov_e, s.pos_e))) for s in sols])
+        figures.update(_coverage(pos, sigmas, f"spp_{name}"))
         figures.update(_stats(vel, f"spp_{name}_vel", "mps"))
         factors = [s.spp.test_statistic / s.spp.dof for s in sols if s.spp is not None and s.spp.dof > 0]
         figures[f"spp_{name}_variance_factor"] = round(float(np.mean(factors)), 3)
@@ -112,8 +125,7 @@ def run() -> dict[str, Any]:
     figures["dgps_epochs"] = len(dgps)
     figures["dgps_fallback_spp"] = stats.fallback_spp
     figures.update(_stats(pos, "dgps", "m"))
-    for i, axis in enumerate("enu"):
-        figures[f"dgps_formal_sigma_{axis}_m"] = round(float(sig[:, i].mean()), 4)
+    figures.update(_coverage(pos, sig, "dgps"))
     resid = np.concatenate([list(s.dgps.residuals_m.values()) for s in dgps if s.dgps is not None])
     figures["dgps_dd_residual_rms_m"] = round(float(np.sqrt(np.mean(resid**2))), 4)
     figures["dgps_variance_factor"] = round(float(np.mean(

@@ -16,10 +16,32 @@ gnss:
     # Double differences: receiver noise and multipath (a-posteriori variance factor ~1 on the
     # static pair). SPP: the same plus what the broadcast clock/orbit, Klobuchar and troposphere
     # models leave (larger, or the chi-square test would exclude good satellites).
-    pseudorange_sigma_floor_m: 0.1
-    pseudorange_sigma_elevation_m: 0.1
+    # DD: 0.1 m fits the DD residuals (a-posteriori variance factor 0.9) but 9 % of the static
+    # pair's north errors fell outside 2 sigma (multipath correlated in time and between the
+    # close antennas): 0.12 m covers 95 % (variance factor 0.63). Scaling both terms changes the
+    # covariance only, not the DGPS estimate.
+    pseudorange_sigma_floor_m: 0.12
+    pseudorange_sigma_elevation_m: 0.12
     spp_pseudorange_sigma_floor_m: 0.2
     spp_pseudorange_sigma_elevation_m: 0.2
+    # SPP error budget beyond the receiver, per satellite, added in variance (RTKLIB's pntpos
+    # builds the same; see nav/gnss/solutions.py spp_variances). These errors persist for minutes,
+    # so they do not average out over epochs: leaving them out made the SPP sigmas of the static
+    # pair 4-9 times smaller than its errors (issue 9).
+    # broadcast orbit + clock: max(spp_broadcast_sigma_m, spp_ura_scale x URA). GPS signal-in-space
+    # RMS error today about 0.6 m (Montenbruck et al. 2015); the URA (2.0-2.4 m nominal) is a bound
+    # and counts only where it says worse.
+    spp_broadcast_sigma_m: 0.6
+    spp_ura_scale: 0.25
+    # ionosphere: with the day's broadcast Klobuchar coefficients, fraction x the modelled slant
+    # delay (Klobuchar removes about half); without them (config defaults) vertical sigma x the
+    # obliquity factor (a few metres; RTKLIB uses 5 m without a model). Measured: on the static
+    # pair (June 2024, near solar maximum) Klobuchar left 1.6 m RMS of 10.6 m mean slant delay
+    # (15 %); IS-GPS-200's nominal is 50 %; 0.3 between the two.
+    spp_ionosphere_residual_fraction: 0.3
+    spp_ionosphere_vertical_sigma_without_broadcast_m: 3.0
+    # troposphere left by Saastamoinen: fraction x the modelled slant delay (~0.1 of 2.3 m zenith)
+    spp_troposphere_residual_fraction: 0.1
     range_rate_sigma_floor_mps: 0.005
     range_rate_sigma_elevation_mps: 0.005
     max_iterations: 10

@@ -5,7 +5,9 @@
 R and M are RINEX observation files or UBX / RTCM 3 logs, N a RINEX navigation file (its
 Klobuchar coefficients are used; config defaults otherwise) or a log with ephemerides. Rows are
 the remote antenna: position, velocity from the Doppler (DD Doppler in DGPS mode), attitude
-columns empty, ``sd_`` columns for position and velocity. The master position is
+columns empty, then ``solution`` (``dgps``, or ``spp`` where a DGPS epoch fell back to single
+point), ``num_sats`` (satellites used) and the sigmas ``sd_north_m,sd_east_m,sd_up_m`` and
+``sd_vel_*_mps`` of DESIGN.md's output layout. The master position is
 ``--master-position`` (ECEF metres) or, without it, the APPROX POSITION XYZ of the master's RINEX
 header (or the station position its log reports); a header position is only as good as whoever
 wrote it, which the DGPS result inherits. Mode defaults to dgps with a master, spp without.
@@ -112,24 +114,22 @@ def run(args: argparse.Namespace) -> int:
                                        iono, stats)
         else:
             solutions = spp_solutions(remote, store, settings.solver, iono, stats)
-        sd_cols = ("lat_deg", "lon_deg", "height_m", "vel_e_mps", "vel_n_mps", "vel_u_mps")
+        sd_cols = ("north_m", "east_m", "up_m", "vel_e_mps", "vel_n_mps", "vel_u_mps")
         rows = 0
         with open(args.out, "w") as out:
-            writer = TrajectoryWriter(out, sd_columns=sd_cols, comments=comments)
+            writer = TrajectoryWriter(out, sd_columns=sd_cols, comments=comments, labels=True)
             for sol in solutions:
                 lat, lon, h = earth.ecef_to_geodetic(sol.pos_e)
                 r_l_e = earth.dcm_e_l(lat, lon).T
-                m_radius, n_radius = earth.radii_of_curvature(lat)
                 se, sn, su = enu_sigmas(sol.pos_cov_e, sol.pos_e)
                 values = {"lat_deg": math.degrees(lat), "lon_deg": math.degrees(lon), "height_m": h}
-                sd = {"lat_deg": math.degrees(sn / (m_radius + h)),
-                      "lon_deg": math.degrees(se / ((n_radius + h) * math.cos(lat))), "height_m": su}
+                sd = {"north_m": sn, "east_m": se, "up_m": su}
                 if sol.vel_e is not None:
                     v_l = r_l_e @ sol.vel_e
                     values.update(vel_e_mps=float(v_l[0]), vel_n_mps=float(v_l[1]), vel_u_mps=float(v_l[2]))
                     ve, vn, vu = enu_sigmas(sol.vel_cov_e, sol.pos_e)
                     sd.update(vel_e_mps=ve, vel_n_mps=vn, vel_u_mps=vu)
-                writer.write(sol.gps_ns, values, sd)
+                writer.write(sol.gps_ns, values, sd, solution=sol.mode, num_sats=sol.n_satellites)
                 rows += 1
     except (DataError, NavError, OSError) as err:
         print(f"insgps gnss: {err}", file=sys.stderr)

@@ -35,6 +35,12 @@ SPECS: tuple[ParamSpec, ...] = (
     _f("pseudorange_sigma_elevation_m", "m", "DD: pseudorange sigma / sin(el) term", 0.0, 100.0),
     _f("spp_pseudorange_sigma_floor_m", "m", "SPP: pseudorange sigma floor", 0.0, 100.0),
     _f("spp_pseudorange_sigma_elevation_m", "m", "SPP: pseudorange sigma / sin(el) term", 0.0, 100.0),
+    _f("spp_broadcast_sigma_m", "m", "SPP: broadcast orbit + clock error sigma", 0.0, 100.0),
+    _f("spp_ura_scale", "", "SPP: broadcast sigma at least this times the URA", 0.0, 10.0),
+    _f("spp_ionosphere_residual_fraction", "", "SPP: ionosphere model error / modelled delay", 0.0, 2.0),
+    _f("spp_ionosphere_vertical_sigma_without_broadcast_m", "m",
+       "SPP: vertical ionosphere sigma without broadcast coefficients", 0.0, 100.0),
+    _f("spp_troposphere_residual_fraction", "", "SPP: troposphere model error / modelled delay", 0.0, 2.0),
     _f("range_rate_sigma_floor_mps", "m/s", "Doppler range-rate sigma floor", 0.0, 10.0),
     _f("range_rate_sigma_elevation_mps", "m/s", "Doppler range-rate sigma / sin(el) term", 0.0, 10.0),
     ParamSpec("max_iterations", int, "", "least-squares iterations", 1, 100),
@@ -92,6 +98,11 @@ def build(p: Params) -> GnssSettings:
             [*p.numbers("klobuchar_default_alpha"), *p.numbers("klobuchar_default_beta")]
         ),
         signal=p.text("signal"),
+        broadcast_sigma_m=p.number("spp_broadcast_sigma_m"),
+        ura_scale=p.number("spp_ura_scale"),
+        ionosphere_residual_fraction=p.number("spp_ionosphere_residual_fraction"),
+        ionosphere_vertical_sigma_without_broadcast_m=p.number("spp_ionosphere_vertical_sigma_without_broadcast_m"),
+        troposphere_residual_fraction=p.number("spp_troposphere_residual_fraction"),
     )
     dd = DdConfig(
         elevation_mask_rad=solver.elevation_mask_rad,

@@ -70,7 +70,11 @@ def test_dgps_with_negative_master_position(pair, tmp_path: Path, form: str, cap
     assert len(traj) == EPOCHS
     assert np.all(np.isnan(traj.column("heading_deg"))) and np.all(np.isnan(traj.column("roll_deg")))
     assert np.all(np.abs(traj.column("vel_n_mps")) < 0.1)          # static: DD-Doppler velocity ~0
-    assert np.all(np.isfinite(traj.sd["height_m"]))
+    header = next(line for line in out.read_text().splitlines() if not line.startswith("#")).split(",")
+    assert header[11:] == ["solution", "num_sats", "sd_north_m", "sd_east_m", "sd_up_m", "sd_vel_e_mps",
+                           "sd_vel_n_mps", "sd_vel_u_mps"]               # DESIGN.md output layout
+    assert traj.solution == ["dgps"] * EPOCHS and np.all(traj.num_sats >= 4)
+    assert np.all((traj.sd["north_m"] > 0.05) & (traj.sd["north_m"] < 1.0))
     assert np.all(np.linalg.norm(_errors(out), axis=1) < 2.0)
     assert "(--master-position)" in out.read_text().splitlines()[1]
 
@@ -89,6 +93,9 @@ def test_spp_mode(pair, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "spp.csv"
     assert main(["gnss", "--remote", str(rover), "--nav", str(nav), "--out", str(out)]) == 0
     assert np.all(np.linalg.norm(_errors(out), axis=1) < 10.0)
+    traj = read_trajectory(out)
+    assert traj.solution == ["spp"] * EPOCHS
+    assert np.all(np.abs(_errors(out)[:, 1]) < 2.0 * traj.sd["north_m"])   # was 0.35 m against 3.2 m
 
 
 def test_refusals(pair, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -391,6 +391,12 @@ def klobuchar_delays(coeffs: KlobucharCoefficients, lat_rad: float, lon_rad: flo
     return np.where(elevation_rad > 0.0, SPEED_OF_LIGHT_MPS * delay_s, 0.0)
 
 
+def klobuchar_obliquity(elevation_rad: FloatArray) -> FloatArray:
+    """Slant/vertical factor of the ionospheric delay, F = 1 + 16 (0.53 - E)^3 with E the elevation
+    in semicircles (IS-GPS-200 figure 20-4)."""
+    return np.asarray(1.0 + 16.0 * (0.53 - np.maximum(elevation_rad, 0.0) / math.pi) ** 3, dtype=np.float64)
+
+
 def elevation_sigmas(elevation_rad: FloatArray, floor: float, elevation_term: float) -> FloatArray:
     """:func:`propagation.elevation_sigma` for every elevation."""
     sin_el = np.maximum(np.sin(elevation_rad), 1.0e-3)

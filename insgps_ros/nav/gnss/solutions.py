@@ -69,6 +69,12 @@ class SolverConfig:
     tropo_mapping: str
     klobuchar_default: KlobucharCoefficients
     signal: str = "1C"
+    # SPP error budget beyond receiver noise (see spp_variances)
+    broadcast_sigma_m: float = 0.0
+    ura_scale: float = 0.0
+    ionosphere_residual_fraction: float = 0.0
+    ionosphere_vertical_sigma_without_broadcast_m: float = 0.0
+    troposphere_residual_fraction: float = 0.0
 
 
 @dataclass
@@ -186,19 +192,49 @@ class SppSolution:
     skipped: Counter[str] = field(default_factory=Counter)
 
 
-def _atmosphere_m(site: batch.Site, el: FloatArray, az: FloatArray, gps_ns: int, config: SolverConfig,
-                  iono: KlobucharCoefficients) -> FloatArray:
-    """Modelled ionosphere + troposphere (m) of every satellite seen from ``site``."""
-    delay = np.zeros(len(el))
+def _atmosphere_m(site: batch.Site, el: FloatArray, az: FloatArray, gps_ns: int,
+                  config: SolverConfig, iono: KlobucharCoefficients) -> tuple[FloatArray, FloatArray]:
+    """(Klobuchar ionosphere, Saastamoinen troposphere) slant delays (m) of every satellite seen
+    from ``site``, whether or not the solution applies them (their size sets the error model)."""
     if site.near_centre:
-        return delay
-    if config.apply_ionosphere:
-        delay += batch.klobuchar_delays(iono, site.lat_rad, site.lon_rad, el, az, to_week_tow(gps_ns)[1])
-    if config.apply_troposphere:
-        delay += batch.tropo_delays(site.lat_rad, site.height_m, el,
-                                    day_of_year(gps_ns, DEFAULT_LEAP_SECONDS), config.atmosphere,
-                                    config.tropo_mapping)
-    return delay
+        return np.zeros(len(el)), np.zeros(len(el))
+    ionosphere = batch.klobuchar_delays(iono, site.lat_rad, site.lon_rad, el, az, to_week_tow(gps_ns)[1])
+    troposphere = batch.tropo_delays(site.lat_rad, site.height_m, el,
+                                     day_of_year(gps_ns, DEFAULT_LEAP_SECONDS), config.atmosphere,
+                                     config.tropo_mapping)
+    return ionosphere, troposphere
+
+
+def spp_variances(el: FloatArray, ura_m: FloatArray, ionosphere_m: FloatArray, troposphere_m: FloatArray,
+                  config: SolverConfig, broadcast_ionosphere: bool) -> FloatArray:
+    """Undifferenced pseudorange variances (m^2) of SPP, satellite by satellite, the sum of
+
+    - receiver noise and multipath: a^2 + (b / sin el)^2;
+    - broadcast orbit and clock: max(broadcast_sigma, ura_scale * URA)^2. The broadcast URA
+      (2.0-2.4 m nominal) bounds the signal-in-space error; its RMS today is about 0.6 m for GPS
+      (Montenbruck et al. 2015, GPS Solutions 19:321), so the URA counts only where it says worse;
+    - ionosphere: (f * I_Klobuchar)^2 with the day's broadcast coefficients (Klobuchar removes
+      about half, IS-GPS-200 20.3.3.5.2.5); without them (config defaults, or the model off) the
+      delay is unknown to a few metres: (sigma_v * F)^2, F the Klobuchar obliquity factor
+      (RTKLIB's ERR_ION does the same without a model);
+    - troposphere: (f * T_Saastamoinen)^2 (the whole delay when the model is off).
+
+    These errors persist for minutes, so they do not average out over epochs: without them the
+    static pair's SPP sigmas were 4-9 times smaller than its errors. They are largely common to
+    the satellites of an epoch (the clock absorbs most of them), so they set the covariance
+    (S in N^-1 H^T W S W H N^-1) while the weights W and the chi-square test keep the receiver
+    noise alone: the test stays as sensitive to a faulty satellite as before, and the estimate is
+    the same.
+    """
+    if config.apply_ionosphere and broadcast_ionosphere:
+        iono_var = (config.ionosphere_residual_fraction * ionosphere_m) ** 2
+    else:
+        iono_var = (config.ionosphere_vertical_sigma_without_broadcast_m * batch.klobuchar_obliquity(el)) ** 2
+    f_tropo = config.troposphere_residual_fraction if config.apply_troposphere else 1.0
+    return np.asarray(batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
+                                             config.pseudorange_sigma_elevation_m) ** 2
+                      + np.maximum(config.broadcast_sigma_m, config.ura_scale * ura_m) ** 2 + iono_var
+                      + (f_tropo * troposphere_m) ** 2, dtype=np.float64)
 
 
 def _spp_once(epoch: ObservationEpoch, sats: batch.Transmissions, pseudoranges: FloatArray,
@@ -214,6 +250,7 @@ def _spp_once(epoch: ObservationEpoch, sats: batch.Transmissions, pseudoranges: 
     resid = np.zeros(0)
     rows = np.zeros(0, dtype=np.intp)
     el = az = np.zeros(0)
+    budget = np.zeros(0)
     dx = np.zeros(4)
     for iteration in range(1, config.max_iterations + 1):  # noqa: B007 -- reported below
         site = batch.Site.at(x[:3])
@@ -224,13 +261,20 @@ def _spp_once(epoch: ObservationEpoch, sats: batch.Transmissions, pseudoranges: 
         if len(rows) < 4:
             raise NavError(f"epoch {epoch.gps_ns}: {len(rows)} satellites above the mask, SPP needs 4")
         el, az = el_all[rows], az_all[rows]
-        pred = (geo.range_m[rows] + x[3] - sat_clock_m[rows]
-                + _atmosphere_m(site, el, az, epoch.gps_ns, config, iono))
-        sigma = batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
-                                       config.pseudorange_sigma_elevation_m)
+        ionosphere, troposphere = _atmosphere_m(site, el, az, epoch.gps_ns, config, iono)
+        pred = geo.range_m[rows] + x[3] - sat_clock_m[rows]
+        if config.apply_ionosphere:
+            pred = pred + ionosphere
+        if config.apply_troposphere:
+            pred = pred + troposphere
         h = np.hstack([geo.grad_e[rows], np.ones((len(rows), 1))])
         resid = pseudoranges[rows] - pred
-        w = 1.0 / sigma**2
+        # weights and the residual test: receiver noise (what differs between satellites from
+        # epoch to epoch); covariance: the whole error budget (below)
+        w = 1.0 / batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
+                                         config.pseudorange_sigma_elevation_m) ** 2
+        budget = spp_variances(el, sats.ura_m[rows], ionosphere, troposphere, config,
+                               iono != config.klobuchar_default)
         normal = h.T @ (h * w[:, None])
         try:
             dx = np.linalg.solve(normal, h.T @ (w * resid))
@@ -244,7 +288,9 @@ def _spp_once(epoch: ObservationEpoch, sats: batch.Transmissions, pseudoranges: 
         raise NavError(f"epoch {epoch.gps_ns}: SPP did not converge in {config.max_iterations} iterations")
     # residuals at the final estimate (one more linearisation is below convergence_m)
     resid = resid - h @ dx
-    cov = _inv(h.T @ (h * w[:, None]))
+    n_inv = _inv(h.T @ (h * w[:, None]))
+    hw = h * w[:, None]
+    cov = n_inv @ (hw.T @ (hw * budget[:, None])) @ n_inv      # Cov = N^-1 H^T W S W H N^-1
     q = _inv(h.T @ h)
     used = tuple(sats.keys[i] for i in rows)
     return SppSolution(epoch.gps_ns, x[:3].copy(), float(x[3]), cov, used,

@@ -40,6 +40,12 @@ from . import helpers
 from .test_propagation import ION, RTKLIB_ATMOSPHERE
 
 GOLDEN = Path(__file__).parent / "data" / "static_pair_golden.json"
+# the error model of config/gnss.yaml at 644858c (the golden's), the rest as shipped
+GOLDEN_CONFIG = {"pseudorange_sigma_floor_m": 0.1, "pseudorange_sigma_elevation_m": 0.1,
+                 "spp_broadcast_sigma_m": 0.0,
+                 "spp_ura_scale": 0.0, "spp_ionosphere_residual_fraction": 0.0,
+                 "spp_ionosphere_vertical_sigma_without_broadcast_m": 0.0,
+                 "spp_troposphere_residual_fraction": 0.0}
 
 
 def _ephemerides():  # type: ignore[no-untyped-def]
@@ -188,7 +194,7 @@ def test_solvers_reproduce_the_scalar_golden_output() -> None:
     from insgps_ros.nav.gnss.pipeline import dgps_solutions, spp_solutions
 
     golden = json.loads(GOLDEN.read_text())
-    s = helpers.settings()
+    s = helpers.settings(**GOLDEN_CONFIG)
     store, iono = helpers.nav_store(s)
     base = np.array([-3817681.1213, 3562839.4311, 3650159.1593])
     n = len(golden["spp"])

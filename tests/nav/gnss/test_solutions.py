@@ -183,3 +183,59 @@ def test_pipeline_through_an_urban_run_with_an_outage() -> None:
         err = sol.pos_e - truth[sol.gps_ns]
         assert float(err @ np.linalg.solve(sol.pos_cov_e, err)) < 30.0     # chi2(3) 99.999 %: 25
         assert np.linalg.norm(err) < 3.0
+
+
+def _coverage(sols: list, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(share of |error| <= 2 sigma per E/N/U axis, RMS error, mean sigma) of position solutions."""
+    err = np.array([helpers.enu(truth, s.pos_e - truth) for s in sols])
+    sd = np.array([np.sqrt(np.diag(cov_enu(s.pos_cov_e, s.pos_e))) for s in sols])
+    return np.mean(np.abs(err) <= 2.0 * sd, axis=0), np.sqrt(np.mean(err**2, axis=0)), sd.mean(axis=0)
+
+
+def test_static_pair_sigmas_cover_the_errors() -> None:
+    """Issue 9: SPP sigmas were 4-9 times smaller than the errors (north 0.35 m against 3.2 m):
+    now about 95 % of the errors of SPP (both receivers) and of DGPS fall within 2 sigma on every
+    axis, and the horizontal sigma is not grossly pessimistic either."""
+    from insgps_ros.io.rinex import read_obs
+    from insgps_ros.nav.gnss.pipeline import dgps_solutions, spp_solutions
+    from insgps_ros.nav.gnss.types import GnssSystem
+
+    s = helpers.settings()
+    store, iono = helpers.nav_store(s)
+    base, rover = _reference("base_position.txt"), _reference("rover_position.txt")
+    gps = (GnssSystem.GPS,)
+    runs = [(list(spp_solutions(read_obs(helpers.STATIC_PAIR / f"{name}.obs", systems=gps), store, s.solver,
+                                iono)), truth) for name, truth in (("rover", rover), ("base", base))]
+    runs.append((list(dgps_solutions(read_obs(helpers.STATIC_PAIR / "rover.obs", systems=gps),
+                                     read_obs(helpers.STATIC_PAIR / "base.obs", systems=gps), base, store,
+                                     s.solver, s.dd, iono)), rover))
+    for sols, truth in runs:
+        assert len(sols) == 301
+        share, rms, sd = _coverage(sols, truth)
+        assert np.all(share >= 0.94), (share, rms, sd)
+        assert math.hypot(sd[0], sd[1]) < 2.0 * math.hypot(rms[0], rms[1]), (rms, sd)
+
+
+def test_dgps_fallback_to_spp_says_so_in_its_sigma() -> None:
+    """Epochs without a master epoch fall back to SPP: mode 'spp' and a sigma that grows with the
+    error (the fallback moves metres; its sigma used to stay at the DGPS level)."""
+    from insgps_ros.nav.gnss.pipeline import dgps_solutions
+
+    s = helpers.settings()
+    res, store, iono = helpers.run_sim(load_default_simulation(), 12)
+    master = [m for k, m in enumerate(res.master) if not 4 <= k < 8]
+    sols = list(dgps_solutions(res.remote, master, res.master_pos_e, store, s.solver, s.dd, iono))
+    modes = [sol.mode for sol in sols]
+    assert modes == ["dgps"] * 4 + ["spp"] * 4 + ["dgps"] * 4
+    truth = dict(zip(res.truth.gps_ns, res.truth.remote_pos_e, strict=True))
+    for sol in sols:
+        sd = np.sqrt(np.diag(cov_enu(sol.pos_cov_e, sol.pos_e)))
+        err = helpers.enu(truth[sol.gps_ns], sol.pos_e - truth[sol.gps_ns])
+        assert np.all(np.abs(err) <= 3.0 * sd)
+        assert (sd[1] > 1.0) if sol.mode == "spp" else (sd[1] < 0.5)
+
+
+def load_default_simulation():  # type: ignore[no-untyped-def]
+    from insgps_ros.params.gnss_sim import load_simulation_config
+
+    return load_simulation_config()

@@ -1,0 +1,70 @@
+"""SPP of the real walk (walk_0827/gnss_1730.ubx, GPS L1 C/A, 4 satellites, no redundancy) against
+the receiver's own RTK solution (gnss_1730_sf.pos): the sigmas must cover the errors (issue 9)."""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from insgps_ros.io.receivers.types import ReceiverFix
+from insgps_ros.nav import earth
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.pipeline import spp_solutions
+from insgps_ros.nav.gnss.solutions import cov_enu
+from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gpstime import GPS_EPOCH_UNIX_S, NS_PER_S
+from insgps_ros.params.gnss import load_gnss_settings
+from tests.conftest import SHARED_DATA
+
+POS_FILE = SHARED_DATA / "imu_gnss" / "walk_0827" / "gnss_1730_sf.pos"
+
+
+def receiver_rtk(path: Path, records: list) -> dict[int, np.ndarray]:
+    """The RTKLIB .pos file (GPST, lat/lon deg, height above mean sea level) as ECEF by GPS ns;
+    heights made ellipsoidal with the receiver's own geoid separation (NAV-PVT height - hMSL)."""
+    pvt = sorted((r.gps_ns, r.height_m - r.height_msl_m) for r in records
+                 if isinstance(r, ReceiverFix) and r.source == "NAV-PVT")
+    times = np.array([t for t, _ in pvt])
+    out = {}
+    for line in path.read_text().splitlines():
+        if not line.strip() or line.startswith("%"):
+            continue
+        f = line.split()
+        t = dt.datetime.strptime(f"{f[0]} {f[1]}", "%Y/%m/%d %H:%M:%S.%f").replace(tzinfo=dt.UTC)
+        gps_ns = (round(t.timestamp() * 1000) - GPS_EPOCH_UNIX_S * 1000) * (NS_PER_S // 1000)
+        separation = pvt[int(np.argmin(np.abs(times - gps_ns)))][1]
+        out[gps_ns] = earth.geodetic_to_ecef(math.radians(float(f[2])), math.radians(float(f[3])),
+                                             float(f[4]) + separation)
+    return out
+
+
+def test_walk_spp_sigmas_cover_the_errors(walk_decoded: tuple[list, object]) -> None:
+    """Before the error budget of config/gnss.yaml (broadcast orbit/clock, ionosphere without
+    broadcast coefficients, troposphere) the east sigma was 0.4 m against 7.4 m of error."""
+    if not POS_FILE.is_file():
+        pytest.skip(f"{POS_FILE} is absent")
+    records, _ = walk_decoded
+    settings = load_gnss_settings()
+    store = EphemerisStore(settings.ephemeris, [r for r in records if isinstance(r, GpsEphemeris)])
+    reference = receiver_rtk(POS_FILE, records)
+    keys = np.array(sorted(reference))
+    inside, errors = [], []
+    for sol in spp_solutions([r for r in records if isinstance(r, ObservationEpoch)], store, settings.solver,
+                             settings.solver.klobuchar_default):
+        k = int(np.argmin(np.abs(keys - sol.gps_ns)))
+        if abs(int(keys[k]) - sol.gps_ns) > 2_000_000:
+            continue
+        truth = reference[int(keys[k])]
+        lat, lon, _ = earth.ecef_to_geodetic(truth)
+        err = earth.dcm_e_l(lat, lon).T @ (sol.pos_e - truth)
+        sd = np.sqrt(np.diag(cov_enu(sol.pos_cov_e, sol.pos_e)))
+        inside.append(np.abs(err) <= 2.0 * sd)
+        errors.append(err)
+    assert len(inside) > 500
+    share = np.mean(inside, axis=0)
+    assert np.all(share >= 0.9), share                     # east, north, up
+    assert np.sqrt(np.mean(np.square(errors), axis=0))[0] > 5.0    # the errors themselves are real
