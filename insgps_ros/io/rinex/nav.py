@@ -19,9 +19,12 @@ other systems, whatever their length (GLONASS/SBAS 4 lines, GLONASS 3.05 5 lines
 
 Rules (decided here, tested in tests/io/rinex):
 
-- Only GPS records become ephemerides. Other systems (Galileo, GLONASS, BeiDou, QZSS, SBAS, IRNSS)
-  are counted per system under ``stats.ignored`` (QZSS LNAV has the GPS layout but is another
-  system's satellite; the project's GpsEphemeris has no system field).
+- GPS records become ``ephemerides``; GPS, Galileo and BeiDou records (RINEX 3) become
+  ``all_ephemerides`` (:class:`GpsEphemeris` with ``system`` set). Galileo: I/NAV records only
+  (data source bit 0 or 2; F/NAV serves E5a users and is counted as ignored), BGD(E1,E5b) as the
+  group delay, the E1-B health bits, SISA as the accuracy, fit 4 h. BeiDou: epoch, week and toe
+  in BDT, TGD1 (B1I), SatH1, AODE/AODC, fit 4 h. GLONASS, QZSS, SBAS, IRNSS records are counted
+  per system under ``stats.ignored``.
 - A GPS record with a missing line or an unreadable number in a field the orbit needs is skipped
   and counted with its line (``strict=True`` raises instead). Spare fields are not read.
 - GPS week (continuous in RINEX, but some writers write it modulo 1024) is resolved to the full
@@ -46,13 +49,16 @@ from insgps_ros.io.rinex.cursor import LineCursor
 from insgps_ros.io.rinex.header import RinexHeader, parse_header
 from insgps_ros.io.rinex.source import Source, open_rinex_text, source_name
 from insgps_ros.io.rinex.stats import ReadStats
-from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris
+from insgps_ros.nav.gnss.types import BDT_MINUS_GPS_WEEKS, GnssSystem, GpsEphemeris
 from insgps_ros.nav.gpstime import to_week_tow
 
 _FIELD = 19
 _GPS_ORBIT_LINES = 7
 _UNKNOWN_TX_TIME_S = 9.0e8   # RINEX 3: 0.9999e9 when the transmission time is unknown
 _SYSTEM_NAMES = {s.rinex_letter: s.name for s in GnssSystem}
+_KEPLER_SYSTEMS = {"G": GnssSystem.GPS, "E": GnssSystem.GALILEO, "C": GnssSystem.BEIDOU}
+_GAL_INAV_SOURCES = 0b1000000101       # data source bits 0 (I/NAV E1-B), 2 (I/NAV E5b), 9 (BGDs E1,E5b)
+_GAL_E1B_HEALTH_BITS = 0b111           # E1-B data validity and signal health (RINEX 3.04 A8)
 
 
 @dataclass
@@ -66,6 +72,8 @@ class NavResult:
     klobuchar_alpha: tuple[float, float, float, float] | None = None
     klobuchar_beta: tuple[float, float, float, float] | None = None
     ignored_by_system: dict[str, int] = field(default_factory=dict)
+    # GPS, Galileo I/NAV and BeiDou Kepler ephemerides (``ephemerides`` holds the GPS ones only)
+    all_ephemerides: list[GpsEphemeris] = field(default_factory=list)
 
 
 # The GPS record as a table: GpsEphemeris field, line (0 = epoch line), slot (0-3), RINEX name,
@@ -140,21 +148,28 @@ def _read_records(cur: LineCursor, result: NavResult) -> None:
         letter = record[0][0] if rinex3 else header.system
         if letter == " " and rinex3:
             letter = "G"
-        if letter != "G":
-            name = _SYSTEM_NAMES.get(letter, letter)
+        system = _KEPLER_SYSTEMS.get(letter) if (rinex3 or letter == "G") else None
+        name = _SYSTEM_NAMES.get(letter, letter)
+        if system is None:
             stats.ignore(f"{name} records")
             result.ignored_by_system[name] = result.ignored_by_system.get(name, 0) + 1
             continue
         try:
-            eph = _gps_record(record, rinex3)
+            eph = _gps_record(record, rinex3) if system is GnssSystem.GPS else _kepler_record(record, system)
         except ValueError as err:
-            stats.skip("unreadable GPS record", start, str(err))
+            stats.skip(f"unreadable {name} record", start, str(err))
+            continue
+        if eph is None:
+            stats.ignore("GALILEO F/NAV records (E5a users; E1 uses I/NAV)")
+            result.ignored_by_system["GALILEO F/NAV"] = result.ignored_by_system.get("GALILEO F/NAV", 0) + 1
             continue
         if eph in seen:
-            stats.ignore("duplicate GPS records")
+            stats.ignore(f"duplicate {name} records")
             continue
         seen.add(eph)
-        result.ephemerides.append(eph)
+        result.all_ephemerides.append(eph)
+        if system is GnssSystem.GPS:
+            result.ephemerides.append(eph)
         stats.records_read += 1
 
 
@@ -162,6 +177,69 @@ def _is_record_start(line: str, rinex3: bool) -> bool:
     if rinex3:
         return line[0:1].isalpha()
     return line[1:2].isdigit() and line[0:1] in (" ", "1", "2", "3")
+
+
+# Galileo (RINEX 3.04 table A8) and BeiDou (table A14) records share the GPS layout of the orbit;
+# they differ in lines 5-7 and in the time scale of the epoch line (GST = GPS time with the GPS
+# week; BDT = GPST - 14 s with its own week).
+_KEPLER_FIELDS = tuple(f for f in _GPS_FIELDS if f[0] not in ("ura_m", "health", "tgd_s", "iodc"))
+
+
+def _kepler_record(record: list[str], system: GnssSystem) -> GpsEphemeris | None:
+    """A Galileo or BeiDou record (RINEX 3) -> ephemeris; None for a Galileo F/NAV record."""
+    if len(record) < _GPS_ORBIT_LINES + 1:
+        raise ValueError(f"record has {len(record)} lines, a {system.name} record has 8")
+    first = record[0]
+    try:
+        prn = int(first[1:3])
+        date = (first[4:8], first[9:11], first[12:14], first[15:17], first[18:20], first[21:23])
+        sec_ns = timesys.seconds_text_to_ns(date[5])
+        # the epoch is in the satellite's own time scale: read it as a GPS calendar time to get
+        # that scale's week and seconds of week
+        toc_ns = timesys.to_gps_ns(int(date[0]), int(date[1]), int(date[2]), int(date[3]), int(date[4]),
+                                   sec_ns, "GPS")
+    except ValueError as err:
+        raise ValueError(f"bad satellite/epoch {first[:23]!r}: {err}") from err
+
+    def value(line_index: int, slot: int, name: str, optional: bool = False) -> float:
+        line, start = (first, 23) if line_index == 0 else (
+            record[line_index] if line_index < len(record) else "", 4)
+        text = line[start + slot * _FIELD:start + (slot + 1) * _FIELD]
+        try:
+            return _number(text)
+        except ValueError as err:
+            if optional:
+                return math.nan
+            raise ValueError(f"field {name} (orbit line {line_index}) = {text.strip()!r}: {err}") from err
+
+    toc_week, toc_tow = to_week_tow(toc_ns)
+    if system is GnssSystem.BEIDOU:
+        toc_week -= BDT_MINUS_GPS_WEEKS
+        health = int(value(6, 1, "SatH1"))
+        tgd = value(6, 2, "TGD1 B1/B3")
+        aodc = value(7, 1, "AODC", optional=True)
+        iodc = int(aodc) if math.isfinite(aodc) else -1
+    else:
+        sources = int(value(5, 1, "data sources"))
+        if not sources & 0b101:
+            return None
+        health = int(value(6, 1, "SV health")) & _GAL_E1B_HEALTH_BITS
+        tgd = value(6, 3, "BGD E5b/E1")
+        iodc = -1
+    week_field = int(value(5, 2, "week"))
+    week = toc_week + ((week_field - toc_week + 512) % 1024) - 512
+    tx = value(7, 0, "transmission time", optional=True)
+    if not math.isfinite(tx) or abs(tx) >= _UNKNOWN_TX_TIME_S:
+        tx = -1.0
+    accuracy = value(6, 0, "SV accuracy", optional=True)
+    values: dict[str, float | int] = {}
+    for attr, line_index, slot, name, integer in _KEPLER_FIELDS:
+        v = value(line_index, slot, name)
+        values[attr] = int(v) if integer else v
+    return GpsEphemeris(prn=prn, week=week, toc_s=toc_tow, fit_interval_h=4.0, transmission_tow_s=tx,
+                        health=health, tgd_s=tgd, iodc=iodc,
+                        ura_m=accuracy if math.isfinite(accuracy) and accuracy > 0 else 2.0,
+                        system=system, **values)  # type: ignore[arg-type]
 
 
 def _gps_record(record: list[str], rinex3: bool) -> GpsEphemeris:

@@ -24,10 +24,10 @@ import numpy.typing as npt
 from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gnss.ephemeris import (
-    GPS_MU_M3PS2,
     GPS_OMEGA_E_RADPS,
     HALF_WEEK_S,
-    RELATIVISTIC_F_SPSQRTM,
+    ORBIT_CONSTANTS,
+    satellite_state,
 )
 from insgps_ros.nav.gnss.propagation import (
     _NMF_DOY_PHASE,
@@ -86,6 +86,10 @@ class OrbitArrays:
     af2: FloatArray
     tgd: FloatArray
     ura_m: FloatArray
+    mu: FloatArray                  # per-system constants (ephemeris.ORBIT_CONSTANTS)
+    omega_e: FloatArray
+    rel_f: FloatArray
+    geo: tuple[tuple[int, GpsEphemeris], ...] = ()   # BeiDou GEO rows: (row, ephemeris)
 
     def __len__(self) -> int:
         return len(self.toe_ns)
@@ -93,10 +97,11 @@ class OrbitArrays:
     @classmethod
     def from_ephemerides(cls, ephemerides: Sequence[GpsEphemeris]) -> OrbitArrays:
         rows = np.array([_orbit_row(e) for e in ephemerides], dtype=np.float64)
-        rows = rows.reshape(-1, len(_ORBIT_FIELDS))
-        cols = {name: rows[:, i] for i, name in enumerate(_ORBIT_FIELDS)}
+        rows = rows.reshape(-1, len(_ORBIT_FIELDS) + 3)
+        cols = {name: rows[:, i] for i, name in enumerate((*_ORBIT_FIELDS, "mu", "omega_e", "rel_f"))}
         return cls(toe_ns=np.array([e.toe_gps_ns for e in ephemerides], dtype=np.int64),
-                   toc_ns=np.array([e.toc_gps_ns for e in ephemerides], dtype=np.int64), **cols)
+                   toc_ns=np.array([e.toc_gps_ns for e in ephemerides], dtype=np.int64),
+                   geo=tuple((i, e) for i, e in enumerate(ephemerides) if e.beidou_geo), **cols)
 
 
 # OrbitArrays field <- GpsEphemeris attribute
@@ -117,9 +122,10 @@ def _orbit_row(eph: GpsEphemeris) -> list[float]:
     if hit is not None and hit[0] is eph:
         return hit[1]
     if eph.sqrt_a_sqrtm <= 0.0 or not 0.0 <= eph.eccentricity < 1.0:
-        raise NavError(f"G{eph.prn:02d} toe {eph.toe_s}: invalid orbit sqrtA={eph.sqrt_a_sqrtm!r} "
+        raise NavError(f"{eph.sat_id} toe {eph.toe_s}: invalid orbit sqrtA={eph.sqrt_a_sqrtm!r} "
                        f"e={eph.eccentricity!r}")
     row = [float(getattr(eph, attr)) for attr in _ORBIT_FIELDS.values()]
+    row += ORBIT_CONSTANTS[eph.system.rinex_letter]
     if len(_ROW_CACHE) >= _ROW_CACHE_SIZE:
         _ROW_CACHE.clear()
     _ROW_CACHE[id(eph)] = (eph, row)
@@ -156,13 +162,13 @@ class SatelliteStates:
 def _clock(orb: OrbitArrays, gps_ns: IntArray, ek: FloatArray, e_dot: FloatArray | None,
            apply_tgd: bool) -> tuple[FloatArray, FloatArray]:
     tc = _fold_half_week((gps_ns - orb.toc_ns) / NS_PER_S)
-    rel_s = RELATIVISTIC_F_SPSQRTM * orb.ecc * orb.sqrt_a * np.sin(ek)
+    rel_s = orb.rel_f * orb.ecc * orb.sqrt_a * np.sin(ek)
     clock = orb.af0 + orb.af1 * tc + orb.af2 * tc * tc + rel_s
     if apply_tgd:
         clock = clock - orb.tgd
     drift = np.zeros_like(clock)
     if e_dot is not None:
-        rel_dot = RELATIVISTIC_F_SPSQRTM * orb.ecc * orb.sqrt_a * np.cos(ek) * e_dot
+        rel_dot = orb.rel_f * orb.ecc * orb.sqrt_a * np.cos(ek) * e_dot
         drift = orb.af1 + 2.0 * orb.af2 * tc + rel_dot
     return clock, drift
 
@@ -171,7 +177,7 @@ def _anomaly(orb: OrbitArrays, gps_ns: IntArray,
              start_rad: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     tk = _fold_half_week((gps_ns - orb.toe_ns) / NS_PER_S)
     a = orb.sqrt_a ** 2
-    n = np.sqrt(GPS_MU_M3PS2 / a**3) + orb.delta_n
+    n = np.sqrt(orb.mu / a**3) + orb.delta_n
     return tk, n, solve_kepler(orb.m0 + n * tk, orb.ecc, start_rad)
 
 
@@ -201,8 +207,8 @@ def satellite_states(orb: OrbitArrays, gps_ns: IntArray, *, apply_tgd: bool = Tr
     u = phi + du
     r = a * one_m_ecos + dr
     inc = orb.i0 + di + orb.idot * tk
-    omega_dot = orb.omega_dot - GPS_OMEGA_E_RADPS
-    node = orb.omega0 + omega_dot * tk - GPS_OMEGA_E_RADPS * orb.toe_s
+    omega_dot = orb.omega_dot - orb.omega_e
+    node = orb.omega0 + omega_dot * tk - orb.omega_e * orb.toe_s
     cos_u, sin_u = np.cos(u), np.sin(u)
     xp, yp = r * cos_u, r * sin_u
     sin_n, cos_n = np.sin(node), np.cos(node)
@@ -224,6 +230,9 @@ def satellite_states(orb: OrbitArrays, gps_ns: IntArray, *, apply_tgd: bool = Tr
         yp_dot * sin_i + yp * cos_i * i_dot,
     ], axis=1)
     clock, drift = _clock(orb, gps_ns, ek, e_dot, apply_tgd)
+    for row, eph in orb.geo:           # few satellites, own rotation: the reference function
+        geo = satellite_state(eph, int(gps_ns[row]), apply_tgd=apply_tgd)
+        pos[row], vel[row] = geo.pos_e, geo.vel_e
     return SatelliteStates(gps_ns, pos, vel, clock, drift)
 
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from insgps_ros.nav.errors import NavError
-from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris
+from insgps_ros.nav.gnss.types import FloatArray, GnssSystem, GpsEphemeris
 from insgps_ros.nav.gpstime import NS_PER_S, SECONDS_PER_WEEK
 
 log = logging.getLogger(__name__)
@@ -39,6 +39,19 @@ log = logging.getLogger(__name__)
 GPS_MU_M3PS2 = 3.986005e14              # IS-GPS-200 20.3.3.4.3
 GPS_OMEGA_E_RADPS = 7.2921151467e-5     # IS-GPS-200 20.3.3.4.3
 RELATIVISTIC_F_SPSQRTM = -4.442807633e-10   # F = -2 sqrt(mu) / c^2, IS-GPS-200 20.3.3.3.3.1
+GAL_MU_M3PS2 = 3.986004418e14           # Galileo OS SIS ICD 5.1.1
+GAL_OMEGA_E_RADPS = 7.2921151467e-5
+BDS_MU_M3PS2 = 3.986004418e14           # BDS-SIS-ICD B1I 3.0, 5.2.4.11 (CGCS2000)
+BDS_OMEGA_E_RADPS = 7.2921150e-5
+BDS_GEO_TILT_RAD = math.radians(-5.0)   # GEO: orbit frame rotated by -5 deg about x (5.2.4.12)
+_GEO_VELOCITY_STEP_NS = 1_000_000        # GEO velocity: central difference over +-1 ms
+# (mu, Earth rotation rate, relativistic F) by system letter; F = -2 sqrt(mu) / c^2
+ORBIT_CONSTANTS = {
+    "G": (GPS_MU_M3PS2, GPS_OMEGA_E_RADPS, RELATIVISTIC_F_SPSQRTM),
+    "J": (GPS_MU_M3PS2, GPS_OMEGA_E_RADPS, RELATIVISTIC_F_SPSQRTM),
+    "E": (GAL_MU_M3PS2, GAL_OMEGA_E_RADPS, -4.442807309e-10),
+    "C": (BDS_MU_M3PS2, BDS_OMEGA_E_RADPS, -4.442807309e-10),
+}
 HALF_WEEK_S = SECONDS_PER_WEEK / 2
 _KEPLER_TOL_RAD = 1e-14
 _KEPLER_MAX_ITER = 30
@@ -97,12 +110,15 @@ def satellite_state(eph: GpsEphemeris, gps_ns: int, *, apply_tgd: bool = True) -
     ionosphere-free L1/L2 combination.
     """
     if eph.sqrt_a_sqrtm <= 0.0 or not 0.0 <= eph.eccentricity < 1.0:
-        raise NavError(f"G{eph.prn:02d} toe {eph.toe_s}: invalid orbit sqrtA={eph.sqrt_a_sqrtm!r} "
+        raise NavError(f"{eph.sat_id} toe {eph.toe_s}: invalid orbit sqrtA={eph.sqrt_a_sqrtm!r} "
                        f"e={eph.eccentricity!r}")
+    mu, omega_e, rel_f = ORBIT_CONSTANTS[eph.system.rinex_letter]
+    if eph.beidou_geo:
+        return _beidou_geo_state(eph, gps_ns, apply_tgd)
     tk = time_from_toe_s(eph, gps_ns)
     a = eph.sqrt_a_sqrtm ** 2
     e = eph.eccentricity
-    n = math.sqrt(GPS_MU_M3PS2 / a**3) + eph.delta_n_radps
+    n = math.sqrt(mu / a**3) + eph.delta_n_radps
     ek = solve_kepler(eph.m0_rad + n * tk, e)
     sin_e, cos_e = math.sin(ek), math.cos(ek)
     one_m_ecos = 1.0 - e * cos_e
@@ -115,8 +131,8 @@ def satellite_state(eph: GpsEphemeris, gps_ns: int, *, apply_tgd: bool = True) -
     u = phi + du
     r = a * one_m_ecos + dr
     inc = eph.i0_rad + di + eph.idot_radps * tk
-    omega_dot = eph.omega_dot_radps - GPS_OMEGA_E_RADPS
-    node = eph.omega0_rad + omega_dot * tk - GPS_OMEGA_E_RADPS * eph.toe_s
+    omega_dot = eph.omega_dot_radps - omega_e
+    node = eph.omega0_rad + omega_dot * tk - omega_e * eph.toe_s
     xp, yp = r * math.cos(u), r * math.sin(u)
     sin_n, cos_n = math.sin(node), math.cos(node)
     sin_i, cos_i = math.sin(inc), math.cos(inc)
@@ -137,13 +153,59 @@ def satellite_state(eph: GpsEphemeris, gps_ns: int, *, apply_tgd: bool = True) -
     ])
 
     tc = time_from_toc_s(eph, gps_ns)
-    rel_s = RELATIVISTIC_F_SPSQRTM * e * eph.sqrt_a_sqrtm * sin_e
-    rel_dot = RELATIVISTIC_F_SPSQRTM * e * eph.sqrt_a_sqrtm * cos_e * e_dot
+    rel_s = rel_f * e * eph.sqrt_a_sqrtm * sin_e
+    rel_dot = rel_f * e * eph.sqrt_a_sqrtm * cos_e * e_dot
     clock = eph.af0_s + eph.af1_sps * tc + eph.af2_sps2 * tc * tc + rel_s
     if apply_tgd:
         clock -= eph.tgd_s
     drift = eph.af1_sps + 2.0 * eph.af2_sps2 * tc + rel_dot
     return SatelliteState(eph.prn, int(gps_ns), pos_e, vel_e, clock, drift, eph.iode, eph.ura_m)
+
+
+def beidou_geo_position(eph: GpsEphemeris, gps_ns: int) -> tuple[FloatArray, float]:
+    """(position, eccentric anomaly) of a BeiDou GEO satellite, BDS-SIS-ICD B1I 3.0 5.2.4.12:
+    the orbit is computed in an inertial-like frame (node without the Earth rotation since toe),
+    tilted by -5 deg about x and rotated by Omega_e tk into CGCS2000 (RTKLIB's eph2pos)."""
+    mu, omega_e, _ = ORBIT_CONSTANTS["C"]
+    tk = time_from_toe_s(eph, gps_ns)
+    a = eph.sqrt_a_sqrtm ** 2
+    e = eph.eccentricity
+    n = math.sqrt(mu / a**3) + eph.delta_n_radps
+    ek = solve_kepler(eph.m0_rad + n * tk, e)
+    nu = math.atan2(math.sqrt(1.0 - e * e) * math.sin(ek), math.cos(ek) - e)
+    phi = nu + eph.omega_rad
+    s2, c2 = math.sin(2.0 * phi), math.cos(2.0 * phi)
+    u = phi + eph.cus_rad * s2 + eph.cuc_rad * c2
+    r = a * (1.0 - e * math.cos(ek)) + eph.crs_m * s2 + eph.crc_m * c2
+    inc = eph.i0_rad + eph.cis_rad * s2 + eph.cic_rad * c2 + eph.idot_radps * tk
+    node = eph.omega0_rad + eph.omega_dot_radps * tk - omega_e * eph.toe_s
+    xp, yp = r * math.cos(u), r * math.sin(u)
+    xg = xp * math.cos(node) - yp * math.cos(inc) * math.sin(node)
+    yg = xp * math.sin(node) + yp * math.cos(inc) * math.cos(node)
+    zg = yp * math.sin(inc)
+    sin_f, cos_f = math.sin(omega_e * tk), math.cos(omega_e * tk)
+    sin_t, cos_t = math.sin(BDS_GEO_TILT_RAD), math.cos(BDS_GEO_TILT_RAD)
+    pos = np.array([xg * cos_f + yg * sin_f * cos_t + zg * sin_f * sin_t,
+                    -xg * sin_f + yg * cos_f * cos_t + zg * cos_f * sin_t,
+                    -yg * sin_t + zg * cos_t])
+    return pos, ek
+
+
+def _beidou_geo_state(eph: GpsEphemeris, gps_ns: int, apply_tgd: bool) -> SatelliteState:
+    pos, ek = beidou_geo_position(eph, gps_ns)
+    before, _ = beidou_geo_position(eph, gps_ns - _GEO_VELOCITY_STEP_NS)
+    after, ek_after = beidou_geo_position(eph, gps_ns + _GEO_VELOCITY_STEP_NS)
+    vel = (after - before) / (2 * _GEO_VELOCITY_STEP_NS / NS_PER_S)
+    _, _, rel_f = ORBIT_CONSTANTS["C"]
+    tc = time_from_toc_s(eph, gps_ns)
+    e_dot = (ek_after - ek) / (_GEO_VELOCITY_STEP_NS / NS_PER_S)
+    clock = eph.af0_s + eph.af1_sps * tc + eph.af2_sps2 * tc * tc + rel_f * eph.eccentricity * (
+        eph.sqrt_a_sqrtm * math.sin(ek))
+    if apply_tgd:
+        clock -= eph.tgd_s
+    drift = eph.af1_sps + 2.0 * eph.af2_sps2 * tc + rel_f * eph.eccentricity * eph.sqrt_a_sqrtm * (
+        math.cos(ek) * e_dot)
+    return SatelliteState(eph.prn, int(gps_ns), pos, vel, clock, drift, eph.iode, eph.ura_m)
 
 
 def satellite_clock_bias_s(eph: GpsEphemeris, gps_ns: int, *, apply_tgd: bool = True) -> float:
@@ -172,7 +234,10 @@ class SelectionPolicy:
 
 
 class EphemerisStore:
-    """GPS ephemerides by PRN with selection by toe, health, IODE and fit interval.
+    """Kepler ephemerides by (system, PRN) with selection by toe, health, IODE and fit interval.
+
+    Methods take ``system`` (default GPS) beside the PRN; ``prns`` lists the GPS satellites,
+    ``satellites`` all of them.
 
     ``add`` refuses (and counts, see ``rejected``) data sets that cannot be right: IODE differing
     from the 8 least significant bits of IODC (a set cut over mid-upload, IS-GPS-200 20.3.4.4),
@@ -182,7 +247,7 @@ class EphemerisStore:
 
     def __init__(self, policy: SelectionPolicy, ephemerides: Iterable[GpsEphemeris] = ()) -> None:
         self.policy = policy
-        self._by_prn: dict[int, list[GpsEphemeris]] = {}
+        self._by_prn: dict[tuple[GnssSystem, int], list[GpsEphemeris]] = {}
         self.rejected: Counter[str] = Counter()
         for eph in ephemerides:
             self.add(eph)
@@ -191,15 +256,15 @@ class EphemerisStore:
         """Store one data set; False (and counted) when refused or a duplicate."""
         if eph.sqrt_a_sqrtm <= 0.0 or not 0.0 <= eph.eccentricity < 1.0:
             self.rejected["invalid orbit"] += 1
-            log.warning("G%02d toe %.0f: invalid orbit sqrtA=%r e=%r, ignored", eph.prn, eph.toe_s,
+            log.warning("%s toe %.0f: invalid orbit sqrtA=%r e=%r, ignored", eph.sat_id, eph.toe_s,
                         eph.sqrt_a_sqrtm, eph.eccentricity)
             return False
-        if eph.iodc >= 0 and (eph.iodc & 0xFF) != eph.iode:
+        if eph.system is GnssSystem.GPS and eph.iodc >= 0 and (eph.iodc & 0xFF) != eph.iode:
             self.rejected["IODE/IODC mismatch"] += 1
             log.warning("G%02d toe %.0f: IODE %d does not match IODC %d, ignored", eph.prn, eph.toe_s,
                         eph.iode, eph.iodc)
             return False
-        sets = self._by_prn.setdefault(eph.prn, [])
+        sets = self._by_prn.setdefault((eph.system, eph.prn), [])
         for old in sets:
             if old.toe_gps_ns == eph.toe_gps_ns and old.iode == eph.iode:
                 self.rejected["duplicate"] += 1
@@ -210,15 +275,20 @@ class EphemerisStore:
 
     @property
     def prns(self) -> list[int]:
+        """The GPS PRNs with a data set."""
+        return sorted(p for system, p in self._by_prn if system is GnssSystem.GPS)
+
+    @property
+    def satellites(self) -> list[tuple[GnssSystem, int]]:
         return sorted(self._by_prn)
 
     def __len__(self) -> int:
         return sum(len(v) for v in self._by_prn.values())
 
-    def all(self, prn: int) -> list[GpsEphemeris]:
-        return list(self._by_prn.get(prn, []))
+    def all(self, prn: int, system: GnssSystem = GnssSystem.GPS) -> list[GpsEphemeris]:
+        return list(self._by_prn.get((system, prn), []))
 
-    def select(self, prn: int, gps_ns: int) -> GpsEphemeris | None:
+    def select(self, prn: int, gps_ns: int, system: GnssSystem = GnssSystem.GPS) -> GpsEphemeris | None:
         """The data set to use for ``prn`` at ``gps_ns``, or None when none is valid.
 
         Among healthy sets whose fit interval covers the epoch (|t - toe| <= fit/2 + margin), the
@@ -227,7 +297,7 @@ class EphemerisStore:
         """
         best: GpsEphemeris | None = None
         best_key: tuple[float, float] | None = None
-        for eph in self._by_prn.get(prn, []):
+        for eph in self._by_prn.get((system, prn), []):
             if eph.health != 0 and not self.policy.use_unhealthy:
                 continue
             dt = abs(time_from_toe_s(eph, gps_ns))
@@ -242,15 +312,16 @@ class EphemerisStore:
                 best, best_key = eph, key
         return best
 
-    def by_iode(self, prn: int, iode: int, gps_ns: int) -> GpsEphemeris | None:
+    def by_iode(self, prn: int, iode: int, gps_ns: int,
+                system: GnssSystem = GnssSystem.GPS) -> GpsEphemeris | None:
         """The data set with this IODE valid at ``gps_ns`` (corrections such as RTCM or SBAS name
         the IODE they refer to), or None."""
-        for eph in self._by_prn.get(prn, []):
+        for eph in self._by_prn.get((system, prn), []):
             if eph.iode == iode and abs(time_from_toe_s(eph, gps_ns)) <= (
                     eph.fit_interval_h * 1800.0 + self.policy.fit_margin_s):
                 return eph
         return None
 
-    def state(self, prn: int, gps_ns: int) -> SatelliteState | None:
-        eph = self.select(prn, gps_ns)
+    def state(self, prn: int, gps_ns: int, system: GnssSystem = GnssSystem.GPS) -> SatelliteState | None:
+        eph = self.select(prn, gps_ns, system)
         return None if eph is None else satellite_state(eph, gps_ns)

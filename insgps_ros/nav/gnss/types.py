@@ -105,9 +105,23 @@ class ObservationEpoch:
         return {o.prn: o for o in self.observations if o.system == system and o.signal == signal}
 
 
+BDT_MINUS_GPS_WEEKS = 1356          # BDT week 0 began at GPS week 1356 (2006-01-01)
+BDT_BEHIND_GPS_S = 14               # BDT = GPST - 14 s (BDS-SIS-ICD 3.0, 4.2)
+
+
 @dataclass(frozen=True, slots=True)
 class GpsEphemeris:
-    """GPS LNAV broadcast ephemeris and clock (IS-GPS-200 subframes 1-3)."""
+    """Keplerian broadcast ephemeris and clock: GPS LNAV (IS-GPS-200 subframes 1-3), and with
+    ``system`` set the same element set of Galileo I/NAV (OS SIS ICD 5.1) and BeiDou D1/D2
+    (BDS-SIS-ICD 5.2.4).
+
+    ``week``, ``toe_s``, ``toc_s`` and ``transmission_tow_s`` are in the satellite's own time
+    scale: GPS time; Galileo System Time (its week number continues the GPS week, as RINEX
+    writes it); BeiDou Time (BDT week, BDT = GPST - 14 s). ``tgd_s`` is the group delay of the
+    single-frequency signal the solvers use: GPS TGD (L1 C/A), Galileo BGD(E1, E5b) (E1 of
+    I/NAV), BeiDou TGD1 (B1I). ``iode`` is GPS IODE, Galileo IODnav, BeiDou AODE; ``iodc`` GPS
+    IODC, BeiDou AODC, -1 for Galileo.
+    """
 
     prn: int
     week: int                           # full GPS week of toe (rollover resolved)
@@ -138,17 +152,33 @@ class GpsEphemeris:
     ura_m: float = 2.0
     fit_interval_h: float = 4.0
     transmission_tow_s: float = -1.0    # seconds of week, -1 when unknown
+    system: GnssSystem = GnssSystem.GPS
+
+    def to_gps_ns(self, week: int, tow_s: float) -> int:
+        """A (week, seconds of week) of this satellite's time scale as GPS ns."""
+        if self.system is GnssSystem.BEIDOU:
+            return from_week_tow(week + BDT_MINUS_GPS_WEEKS, tow_s) + BDT_BEHIND_GPS_S * NS_PER_S
+        return from_week_tow(week, tow_s)
+
+    @property
+    def sat_id(self) -> str:
+        return f"{self.system.rinex_letter}{self.prn:02d}"
 
     @property
     def toe_gps_ns(self) -> int:
-        return from_week_tow(self.week, self.toe_s)
+        return self.to_gps_ns(self.week, self.toe_s)
 
     @property
     def toc_gps_ns(self) -> int:
         """Time of clock; toc may fall in the week before/after toe near a rollover."""
         dt = self.toc_s - self.toe_s
         week = self.week - 1 if dt > 302_400 else self.week + 1 if dt < -302_400 else self.week
-        return from_week_tow(week, self.toc_s)
+        return self.to_gps_ns(week, self.toc_s)
+
+    @property
+    def beidou_geo(self) -> bool:
+        """BeiDou GEO satellites (C01-C05, C59-C63) use their own orbit rotation (BDS-SIS-ICD)."""
+        return self.system is GnssSystem.BEIDOU and (self.prn <= 5 or self.prn >= 59)
 
 
 @dataclass(frozen=True, slots=True)

@@ -83,7 +83,8 @@ def test_other_systems_are_counted_per_system(shared_data: Path) -> None:
     assert len(result.ephemerides) == 4
     assert result.ignored_by_system == {"GLONASS": 4, "QZSS": 2}
     galileo = read_nav_file(shared_data / "rinex" / "galileo3.15n")   # holds a '. 0000' number
-    assert galileo.ephemerides == [] and galileo.ignored_by_system == {"GALILEO": 3}
+    assert galileo.ephemerides == [] and galileo.ignored_by_system == {"GALILEO F/NAV": 1}
+    assert [e.sat_id for e in galileo.all_ephemerides] == ["E12", "E12"]     # I/NAV records
     assert galileo.stats.total_skipped == 0
     sbas = read_nav_file(shared_data / "rinex" / "demo_nav3.10n")
     assert sbas.ignored_by_system == {"SBAS": 2}
