@@ -32,10 +32,10 @@ from typing import Any
 
 from insgps_ros.io.receivers import gps_lnav
 from insgps_ros.io.receivers.types import StationPosition
+from insgps_ros.nav.gnss import signals
 from insgps_ros.nav.gnss.types import (
     GPS_L1_HZ,
     GPS_L2_HZ,
-    GPS_L5_HZ,
     SPEED_OF_LIGHT_MPS,
     GnssSystem,
     GpsEphemeris,
@@ -58,18 +58,9 @@ Record = ObservationEpoch | GpsEphemeris | StationPosition
 RANGE_MS_M = SPEED_OF_LIGHT_MPS / 1000.0    # one light-millisecond (DF014 ambiguity unit)
 PHASE_ROLLOVER_CYCLES = 1500.0
 
-# MSM: message number // 10 -> system and the band (RINEX code digit) -> carrier frequency
+# MSM: message number // 10 -> system (carriers: insgps_ros.nav.gnss.signals)
 MSM_SYSTEMS = {107: GnssSystem.GPS, 109: GnssSystem.GALILEO, 110: GnssSystem.SBAS,
                111: GnssSystem.QZSS, 112: GnssSystem.BEIDOU}
-BAND_HZ: dict[GnssSystem, dict[str, float]] = {
-    GnssSystem.GPS: {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ},
-    GnssSystem.QZSS: {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ, "6": 1_278.75e6},
-    GnssSystem.SBAS: {"1": GPS_L1_HZ, "5": GPS_L5_HZ},
-    GnssSystem.GALILEO: {"1": GPS_L1_HZ, "5": GPS_L5_HZ, "7": 1_207.14e6, "8": 1_191.795e6,
-                         "6": 1_278.75e6},
-    GnssSystem.BEIDOU: {"2": 1_561.098e6, "7": 1_207.14e6, "6": 1_268.52e6, "1": GPS_L1_HZ,
-                        "5": GPS_L5_HZ},
-}
 _LEGACY_L1_CODE = {0: "1C", 1: "1W"}                    # DF010
 _LEGACY_L2_CODE = {0: "2X", 1: "2P", 2: "2D", 3: "2W"}  # DF016: C/A, P, cross-correlated, codeless
 # (DF016 0 is "C/A code" on L2, i.e. L2C for modern receivers; RTKLIB writes 2X for it)
@@ -313,8 +304,8 @@ class RtcmDecoder:
             if sat_id not in rough:
                 continue
             code = str(cell["CELLSIG"])
-            frequency = BAND_HZ[system].get(code[0])
-            if frequency is None:
+            frequency = signals.carrier_frequency_hz(system, code)
+            if not math.isfinite(frequency):
                 self.skipped["msm_unknown_band"] += 1
                 continue
             lam = SPEED_OF_LIGHT_MPS / frequency

@@ -31,10 +31,9 @@ from typing import Any
 
 from insgps_ros.io.receivers import gps_lnav
 from insgps_ros.io.receivers.types import FixType, ReceiverFix
+from insgps_ros.nav.gnss import signals
 from insgps_ros.nav.gnss.types import (
     GPS_L1_HZ,
-    GPS_L2_HZ,
-    GPS_L5_HZ,
     AntennaHeading,
     GnssSystem,
     GpsEphemeris,
@@ -55,34 +54,23 @@ log = logging.getLogger(__name__)
 
 Record = ObservationEpoch | GpsEphemeris | ReceiverFix | AntennaHeading | TimePulse
 
-GAL_E5B_HZ = 1_207.140e6
-GAL_E6_HZ = 1_278.750e6
-BDS_B1I_HZ = 1_561.098e6
-BDS_B3I_HZ = 1_268.520e6
-GLO_L1_HZ, GLO_L1_STEP_HZ = 1_602.0e6, 0.5625e6
-GLO_L2_HZ, GLO_L2_STEP_HZ = 1_246.0e6, 0.4375e6
-
-# u-blox gnssId -> system; (gnssId, sigId) -> (RINEX 3 code, carrier Hz; GLONASS: band centre and
-# channel step). From the F9 interface description, "Signal identifiers" table.
+# u-blox gnssId -> system; (gnssId, sigId) -> RINEX 3 code (carrier from
+# insgps_ros.nav.gnss.signals; GLONASS FDMA from the channel freqId - 7). From the F9 interface
+# description, "Signal identifiers" table.
 UBX_SYSTEMS = {0: GnssSystem.GPS, 1: GnssSystem.SBAS, 2: GnssSystem.GALILEO, 3: GnssSystem.BEIDOU,
                5: GnssSystem.QZSS, 6: GnssSystem.GLONASS, 7: GnssSystem.IRNSS}
-UBX_SIGNALS: dict[tuple[int, int], tuple[str, float, float]] = {
-    (0, 0): ("1C", GPS_L1_HZ, 0.0), (0, 3): ("2L", GPS_L2_HZ, 0.0), (0, 4): ("2S", GPS_L2_HZ, 0.0),
-    (0, 6): ("5I", GPS_L5_HZ, 0.0), (0, 7): ("5Q", GPS_L5_HZ, 0.0),
-    (1, 0): ("1C", GPS_L1_HZ, 0.0),
-    (2, 0): ("1C", GPS_L1_HZ, 0.0), (2, 1): ("1B", GPS_L1_HZ, 0.0), (2, 3): ("5I", GPS_L5_HZ, 0.0),
-    (2, 4): ("5Q", GPS_L5_HZ, 0.0), (2, 5): ("7I", GAL_E5B_HZ, 0.0), (2, 6): ("7Q", GAL_E5B_HZ, 0.0),
-    (2, 8): ("6B", GAL_E6_HZ, 0.0), (2, 9): ("6C", GAL_E6_HZ, 0.0), (2, 10): ("6A", GAL_E6_HZ, 0.0),
-    (3, 0): ("2I", BDS_B1I_HZ, 0.0), (3, 1): ("2I", BDS_B1I_HZ, 0.0), (3, 2): ("7I", GAL_E5B_HZ, 0.0),
-    (3, 3): ("7I", GAL_E5B_HZ, 0.0), (3, 4): ("6I", BDS_B3I_HZ, 0.0), (3, 10): ("6I", BDS_B3I_HZ, 0.0),
-    (3, 5): ("1P", GPS_L1_HZ, 0.0), (3, 6): ("1D", GPS_L1_HZ, 0.0), (3, 7): ("5P", GPS_L5_HZ, 0.0),
-    (3, 8): ("5D", GPS_L5_HZ, 0.0),
-    (5, 0): ("1C", GPS_L1_HZ, 0.0), (5, 1): ("1Z", GPS_L1_HZ, 0.0), (5, 4): ("2S", GPS_L2_HZ, 0.0),
-    (5, 5): ("2L", GPS_L2_HZ, 0.0), (5, 8): ("5I", GPS_L5_HZ, 0.0), (5, 9): ("5Q", GPS_L5_HZ, 0.0),
-    (6, 0): ("1C", GLO_L1_HZ, GLO_L1_STEP_HZ), (6, 2): ("2C", GLO_L2_HZ, GLO_L2_STEP_HZ),
-    (7, 0): ("5A", GPS_L5_HZ, 0.0),
+UBX_SIGNALS: dict[tuple[int, int], str] = {
+    (0, 0): "1C", (0, 3): "2L", (0, 4): "2S", (0, 6): "5I", (0, 7): "5Q",
+    (1, 0): "1C",
+    (2, 0): "1C", (2, 1): "1B", (2, 3): "5I", (2, 4): "5Q", (2, 5): "7I", (2, 6): "7Q",
+    (2, 8): "6B", (2, 9): "6C", (2, 10): "6A",
+    (3, 0): "2I", (3, 1): "2I", (3, 2): "7I", (3, 3): "7I", (3, 4): "6I", (3, 10): "6I",
+    (3, 5): "1P", (3, 6): "1D", (3, 7): "5P", (3, 8): "5D",
+    (5, 0): "1C", (5, 1): "1Z", (5, 4): "2S", (5, 5): "2L", (5, 8): "5I", (5, 9): "5Q",
+    (6, 0): "1C", (6, 2): "2C",
+    (7, 0): "5A",
 }
-RINEX_TO_UBX = {(UBX_SYSTEMS[g], code): (g, s) for (g, s), (code, _, _) in UBX_SIGNALS.items()
+RINEX_TO_UBX = {(UBX_SYSTEMS[g], code): (g, s) for (g, s), code in UBX_SIGNALS.items()
                 if (g, s) not in ((3, 1), (3, 3), (3, 10))}
 
 # RXM-RAWX standard deviation encodings (interface description): pr 0.01 m * 2^n, cp 0.004 cycles * n,
@@ -186,8 +174,8 @@ class UbxDecoder:
         if system is GnssSystem.GLONASS and not 1 <= sv_id <= 32:
             self.skipped["rawx_glonass_unknown_slot"] += 1
             return None
-        code, centre_hz, step_hz = signal
-        frequency = centre_hz + step_hz * (int(_field(msg, "freqId", i)) - 7) if step_hz else centre_hz
+        code = signal
+        frequency = signals.carrier_frequency_hz(system, code, int(_field(msg, "freqId", i)) - 7)
         prn = ubx_prn(gnss_id, sv_id)
         pr_valid = bool(_field(msg, "prValid", i))
         cp_valid = bool(_field(msg, "cpValid", i))

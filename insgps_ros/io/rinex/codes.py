@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import math
 
-from insgps_ros.nav.gnss.types import GPS_L1_HZ, GPS_L2_HZ, GPS_L5_HZ
+from insgps_ros.nav.gnss import signals
+from insgps_ros.nav.gnss.types import GnssSystem
 
 # RINEX 3 observation types the project stores (C pseudorange, L carrier, D Doppler, S C/N0).
 OBSERVABLE_TYPES = frozenset("CLDS")
@@ -62,27 +63,11 @@ def rinex2_to_rinex3(obs_type: str, system: str) -> str | None:
     return letter + target
 
 
-# Carrier frequency by system letter and RINEX 3 band digit (RINEX 3.04 table 1-6 / A23), Hz.
-_FREQ_HZ: dict[str, dict[str, float]] = {
-    "G": {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ},
-    "J": {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ, "6": 1278.75e6},
-    "S": {"1": GPS_L1_HZ, "5": GPS_L5_HZ},
-    "E": {"1": GPS_L1_HZ, "5": GPS_L5_HZ, "7": 1207.14e6, "8": 1191.795e6, "6": 1278.75e6},
-    "C": {"1": GPS_L1_HZ, "2": 1561.098e6, "5": GPS_L5_HZ, "7": 1207.14e6, "8": 1191.795e6,
-          "6": 1268.52e6},
-    "I": {"5": GPS_L5_HZ, "9": 2492.028e6},
-    "R": {"4": 1600.995e6, "6": 1248.06e6, "3": 1202.025e6},
-}
-# GLONASS FDMA: f = base + k * step (ICD GLONASS 2008), k from GLONASS SLOT / FRQ #.
-_GLONASS_FDMA_HZ = {"1": (1602.0e6, 0.5625e6), "2": (1246.0e6, 0.4375e6)}
-
-
 def carrier_frequency_hz(system: str, signal: str, glonass_k: int | None = None) -> float:
-    """Carrier frequency of a signal (``"1C"``) of a system letter; nan when unknown."""
-    band = signal[:1]
-    if system == "R" and band in _GLONASS_FDMA_HZ:
-        if glonass_k is None:
-            return math.nan
-        base, step = _GLONASS_FDMA_HZ[band]
-        return base + glonass_k * step
-    return _FREQ_HZ.get(system, {}).get(band, math.nan)
+    """Carrier frequency of a signal (``"1C"``) of a system letter; nan when unknown
+    (the table: :mod:`insgps_ros.nav.gnss.signals`)."""
+    try:
+        gnss = GnssSystem.from_rinex_letter(system)
+    except ValueError:
+        return math.nan
+    return signals.carrier_frequency_hz(gnss, signal, glonass_k)

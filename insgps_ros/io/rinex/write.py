@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TextIO
 
 from insgps_ros.io.errors import DataError
+from insgps_ros.nav.gnss import signals
 from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch, SignalObservation
 from insgps_ros.nav.gpstime import GPS_EPOCH_UNIX_S, NS_PER_S
 
@@ -219,13 +220,14 @@ def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
 
 
 def _glonass_slots(epochs: list[ObservationEpoch]) -> dict[int, int]:
-    """GLONASS slot -> frequency channel k, from the L1 (1602 + 0.5625 k MHz) carriers seen."""
+    """GLONASS slot -> frequency channel k, from the FDMA carriers seen."""
     slots: dict[int, int] = {}
     for epoch in epochs:
         for obs in epoch.observations:
-            l1 = obs.signal.startswith("1") and math.isfinite(obs.frequency_hz)
-            if obs.system is GnssSystem.GLONASS and l1:
-                slots[obs.prn] = round((obs.frequency_hz - 1602.0e6) / 0.5625e6)
+            if obs.system is GnssSystem.GLONASS:
+                k = signals.glonass_channel(obs.signal, obs.frequency_hz)
+                if k is not None:
+                    slots[obs.prn] = k
     return slots
 
 

@@ -51,7 +51,7 @@ from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.config import FilterConfig
 from insgps_ros.nav.filter.kalman import MeasurementSet
-from insgps_ros.nav.gnss import observables
+from insgps_ros.nav.gnss import observables, signals
 from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.propagation import (
@@ -65,7 +65,7 @@ from insgps_ros.nav.gnss.propagation import (
     repoint,
     tropo_delay_m,
 )
-from insgps_ros.nav.gnss.types import GPS_L1_HZ, GnssSystem, ObservationEpoch
+from insgps_ros.nav.gnss.types import GnssSystem, ObservationEpoch
 from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS
 from insgps_ros.nav.strapdown import StrapdownState
 
@@ -258,7 +258,7 @@ def prepare_undifferenced(
         paths[prn] = path
         pr[prn] = obs.pseudorange_m
         if math.isfinite(obs.doppler_hz):
-            freq = obs.frequency_hz if math.isfinite(obs.frequency_hz) and obs.frequency_hz > 0 else GPS_L1_HZ
+            freq = signals.observation_frequency_hz(obs)
             rr[prn] = observables.doppler_to_range_rate_mps(obs.doppler_hz, freq)
     if not paths:
         raise NavError(

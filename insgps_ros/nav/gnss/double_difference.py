@@ -41,7 +41,7 @@ import numpy.typing as npt
 
 from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
-from insgps_ros.nav.gnss import batch, observables
+from insgps_ros.nav.gnss import batch, observables, signals
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.propagation import StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
@@ -466,12 +466,7 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
 
 
 def _frequency(obs: SignalObservation) -> float:
-    from insgps_ros.nav.gnss.types import GPS_L1_HZ, GPS_L2_HZ, GPS_L5_HZ
-
-    if math.isfinite(obs.frequency_hz) and obs.frequency_hz > 0:
-        return obs.frequency_hz
-    band = obs.signal[:1]
-    freq = {"1": GPS_L1_HZ, "2": GPS_L2_HZ, "5": GPS_L5_HZ}.get(band)
-    if freq is None:
+    freq = signals.observation_frequency_hz(obs)
+    if not math.isfinite(freq):
         raise NavError(f"{obs.sat_id} signal {obs.signal!r}: unknown carrier frequency")
     return freq

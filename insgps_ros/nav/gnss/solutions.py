@@ -33,13 +33,12 @@ import numpy as np
 
 from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
-from insgps_ros.nav.gnss import batch, observables
+from insgps_ros.nav.gnss import batch, observables, signals
 from insgps_ros.nav.gnss.chi_square import chi2_isf
 from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
-    GPS_L1_HZ,
     SPEED_OF_LIGHT_MPS,
     FloatArray,
     GnssSystem,
@@ -361,7 +360,7 @@ def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverCo
     for prn in sol.prns:
         o = obs[prn]
         if math.isfinite(o.doppler_hz):
-            freq = o.frequency_hz if math.isfinite(o.frequency_hz) and o.frequency_hz > 0 else GPS_L1_HZ
+            freq = signals.observation_frequency_hz(o)
             rates[prn] = observables.doppler_to_range_rate_mps(o.doppler_hz, freq)
     if len(rates) < 4:
         raise NavError(f"epoch {epoch.gps_ns}: {len(rates)} Dopplers, velocity needs 4")
