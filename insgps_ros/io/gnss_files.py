@@ -2,10 +2,10 @@
 
 :func:`sniff_format` decides by content, not by the file name: a RINEX header label (also inside
 gzip/bzip2/zip/.Z compression and Hatanaka compact RINEX), or the framing of receiver protocols,
-counted over the first 64 KiB with each frame's checksum verified (UBX Fletcher-8, RTCM 3 CRC-24Q,
-NMEA XOR). A log holding several protocols is classed by the binary protocol that fills the most
-bytes; NMEA (often interleaved in binary logs, and without raw data) only when no verified binary
-frame is found.
+counted over the first 64 KiB by the streams' frame decoder (:mod:`insgps_ros.io.receivers.stream`:
+each frame's checksum verified, UBX Fletcher-8, RTCM 3 CRC-24Q, NMEA XOR). A log holding several
+protocols is classed by the binary protocol that fills the most bytes; NMEA (often interleaved in
+binary logs, and without raw data) only when no verified binary frame is found.
 
 The loaders dispatch on that format: RINEX goes to :mod:`insgps_ros.io.rinex`; UBX and RTCM 3 go to
 ``insgps_ros.io.receivers.logs`` (imported only when needed). NMEA carries no raw observations or
@@ -15,18 +15,16 @@ ephemerides and is refused for those, with the file named.
 from __future__ import annotations
 
 import importlib
-import re
+from collections import Counter
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pynmeagps
-import pyrtcm
-import pyubx2
 
 from insgps_ros.io.errors import DataError
+from insgps_ros.io.receivers.stream import FrameDecoder, Protocol
 from insgps_ros.io.rinex import read_nav, read_obs, read_obs_header
 from insgps_ros.io.rinex.source import open_rinex_text
 from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch, ReceiverRole
@@ -34,7 +32,6 @@ from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch
 FORMATS = ("rinex_obs", "rinex_nav", "ubx", "rtcm3", "nmea", "unknown")
 _SNIFF_BYTES = 64 * 1024
 _COMPRESSED_MAGIC = (b"\x1f\x8b", b"\x1f\x9d", b"BZh", b"PK\x03\x04")
-_NMEA_SENTENCE = re.compile(rb"\$([A-Z][A-Z0-9]{1,6}[^*\r\n$]{0,120})\*([0-9A-Fa-f]{2})")
 
 
 def sniff_format(path: str | Path) -> str:
@@ -48,10 +45,11 @@ def sniff_format(path: str | Path) -> str:
     rinex = _rinex_kind(path, head)
     if rinex is not None:
         return rinex
-    ubx, rtcm3 = _ubx_bytes(head), _rtcm3_bytes(head)
+    covered = _frame_bytes(head)
+    ubx, rtcm3 = covered[Protocol.UBX], covered[Protocol.RTCM3]
     if ubx or rtcm3:
         return "ubx" if ubx >= rtcm3 else "rtcm3"
-    return "nmea" if _nmea_bytes(head) else "unknown"
+    return "nmea" if covered[Protocol.NMEA] else "unknown"
 
 
 def _rinex_kind(path: Path, head: bytes) -> str | None:
@@ -79,39 +77,12 @@ def _rinex_kind(path: Path, head: bytes) -> str | None:
     return None
 
 
-def _ubx_bytes(data: bytes) -> int:
-    covered, i = 0, data.find(b"\xb5\x62")
-    while 0 <= i <= len(data) - 8:
-        length = int.from_bytes(data[i + 4:i + 6], "little")
-        end = i + 8 + length
-        if end <= len(data) and pyubx2.calc_checksum(data[i + 2:end - 2]) == data[end - 2:end]:
-            covered += end - i
-            i = data.find(b"\xb5\x62", end)
-        else:
-            i = data.find(b"\xb5\x62", i + 1)
-    return covered
-
-
-def _rtcm3_bytes(data: bytes) -> int:
-    covered, i = 0, data.find(b"\xd3")
-    while 0 <= i <= len(data) - 6:
-        if data[i + 1] & 0xFC == 0:
-            length = ((data[i + 1] & 0x03) << 8) | data[i + 2]
-            end = i + 6 + length
-            if length > 0 and end <= len(data) and pyrtcm.calc_crc24q(data[i:end]) == 0:
-                covered += end - i
-                i = data.find(b"\xd3", end)
-                continue
-        i = data.find(b"\xd3", i + 1)
-    return covered
-
-
-def _nmea_bytes(data: bytes) -> int:
-    covered = 0
-    for match in _NMEA_SENTENCE.finditer(data):
-        content = match.group(1).decode("latin-1")
-        if pynmeagps.calc_checksum(content).upper() == match.group(2).decode().upper():
-            covered += match.end() - match.start()
+def _frame_bytes(data: bytes) -> Counter[Protocol]:
+    """Bytes in checksum-verified frames of each protocol: the stream's own frame decoder."""
+    decoder = FrameDecoder(parse=False, name="sniff")
+    covered: Counter[Protocol] = Counter()
+    for frame in [*decoder.feed(data), *decoder.flush()]:
+        covered[frame.protocol] += len(frame.raw)
     return covered
 
 

@@ -35,7 +35,7 @@ from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gnss import batch, observables, signals
 from insgps_ros.nav.gnss.chi_square import chi2_isf
-from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
+from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch, differencing_matrix
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
@@ -447,7 +447,7 @@ def _dgps_once(dd: DoubleDifferenceEpoch, initial_e: FloatArray, config: SolverC
     # unit-weight cofactor of the single differences -> DD cofactor for the DOPs
     q_sd = np.array([pr.sd_variances[p] for p in (pr.ref_prn, *pr.prns)])
     q_sd = q_sd / q_sd.mean()
-    d = np.hstack([-np.ones((len(pr), 1)), np.eye(len(pr))])
+    d = differencing_matrix(len(pr) + 1, 0)       # rows (ref, *prns), as build_dd_set
     q_dd = (d * q_sd) @ d.T
     q = _inv(h.T @ _inv(q_dd) @ h)
     return DgpsSolution(dd.gps_ns, pos, cov, pr.ref_prn, pr.prns,
