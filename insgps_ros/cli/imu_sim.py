@@ -43,13 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import math
 
-    import numpy as np
 
+    from insgps_ros.io.atomic import atomic_output
     from insgps_ros.io.errors import DataError
     from insgps_ros.io.imu.csv import ImuCsvWriter
-    from insgps_ros.io.trajectory.csv import TrajectoryWriter
+    from insgps_ros.io.trajectory.csv import TrajectoryRows, write_trajectory
     from insgps_ros.nav import trajectory as tr
     from insgps_ros.nav.errors import NavError
     from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
@@ -74,24 +73,20 @@ def run(args: argparse.Namespace) -> int:
         sim = mp.MotionPakSimulator(model, channels, None if args.ideal else daq, power_on)
         volts = args.units == "volts"
         n_imu = 0
-        with open(args.imu, "w") as fh:
+        with atomic_output(args.imu) as fh:
             made_by = (f"insgps imu-sim --scenario {args.scenario} --minutes {args.minutes} "
                        f"{'--ideal ' if args.ideal else ''}seed {model.seed}")
             writer = ImuCsvWriter(fh, args.units, [made_by])
             for ns, samples in mp.simulate(traj, sim, volts=volts):
                 writer.write(ns, samples)
                 n_imu += len(ns)
-        with open(args.truth, "w") as fh:
-            tw = TrajectoryWriter(fh, comments=[f"truth of insgps imu-sim --scenario {args.scenario}"])
-            ns = traj.sample_times_ns(args.truth_rate_hz)
-            s = traj.sample_gps(ns)
-            deg = 180.0 / math.pi
-            for i in range(len(ns)):
-                tw.write(int(ns[i]), {
-                    "lat_deg": s.lat_rad[i] * deg, "lon_deg": s.lon_rad[i] * deg, "height_m": s.height_m[i],
-                    "vel_e_mps": s.vel_l[i, 0], "vel_n_mps": s.vel_l[i, 1], "vel_u_mps": s.vel_l[i, 2],
-                    "roll_deg": s.roll_rad[i] * deg, "pitch_deg": s.pitch_rad[i] * deg,
-                    "heading_deg": float(np.mod(s.heading_rad[i] * deg, 360.0))})
+        ns = traj.sample_times_ns(args.truth_rate_hz)
+        s = traj.sample_gps(ns)
+        truth = TrajectoryRows.build(ns, s.lat_rad, s.lon_rad, s.height_m, vel_enu=s.vel_l,
+                                     roll_rad=s.roll_rad,
+                                     pitch_rad=s.pitch_rad, heading_rad=s.heading_rad)
+        write_trajectory(args.truth, truth, [f"truth of insgps imu-sim --scenario {args.scenario}"],
+                         output=False)
     except (DataError, NavError, OSError) as err:
         log.error("%s", err)
         return 2

@@ -1,17 +1,16 @@
 """``insgps receiver-sim``: simulated vehicle (UBX) and base (RTCM 3) receivers for demos and tests.
 
-The GPS core's simulator (config/gnss_sim.yaml) makes the observables of a static
-base and a vehicle on a straight line (config/receiver_sim.yaml) with the broadcast
-ephemerides of ``--nav``; :mod:`insgps_ros.io.receivers.sim` turns them into UBX and RTCM 3 and
-streams them at real-time pace (``realtime_factor``) to a pty (its path is printed: use it as
-``serial:PATH``) and/or TCP ports, or writes them to log files at once.
+The GPS core's simulator (config/gnss_sim.yaml) makes the observables of a static base and a
+vehicle on a straight line (config/receiver_sim.yaml) with the broadcast ephemerides of ``--nav``
+(:mod:`insgps_ros.flows.receiver_sim`); :mod:`insgps_ros.io.receivers.sim` turns them into UBX and
+RTCM 3 and streams them at real-time pace (``realtime_factor``) to a pty (its path is printed: use
+it as ``serial:PATH``) and/or TCP ports, or writes them to log files at once.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-import math
 import threading
 from pathlib import Path
 
@@ -38,23 +37,11 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
     import os
 
-    import numpy as np
-
+    from insgps_ros.flows.receiver_sim import simulate_receivers
+    from insgps_ros.io.atomic import atomic_binary_output
     from insgps_ros.io.errors import DataError
-    from insgps_ros.io.gnss_files import load_gps_ephemerides
-    from insgps_ros.io.receivers.sim import (
-        TcpStreamer,
-        base_stream,
-        open_pty,
-        pty_writer,
-        stream_paced,
-        vehicle_stream,
-    )
-    from insgps_ros.nav import earth
+    from insgps_ros.io.receivers.sim import TcpStreamer, open_pty, pty_writer, stream_paced
     from insgps_ros.nav.errors import NavError
-    from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-    from insgps_ros.nav.gnss.simulate import simulate
-    from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
     from insgps_ros.params.gnss import load_gnss_settings
     from insgps_ros.params.gnss_sim import load_simulation_config
     from insgps_ros.params.receiver_sim import load_sim_receiver_config
@@ -67,61 +54,27 @@ def run(args: argparse.Namespace) -> int:
         cfg = load_sim_receiver_config()
         if args.realtime_factor:
             cfg = dataclasses.replace(cfg, realtime_factor=args.realtime_factor)
-        settings = load_gnss_settings()
-        sim_cfg = load_simulation_config()
-        ephemerides = load_gps_ephemerides(args.nav)
-        iono = settings.solver.klobuchar_default
-        try:
-            from insgps_ros.io.rinex import read_nav_file
-
-            nav = read_nav_file(args.nav)
-            if nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None:
-                from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
-
-                iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
-        except DataError:
-            log.info("%s: not RINEX navigation, using the config's Klobuchar coefficients", args.nav)
+        sim = simulate_receivers(args.nav, args.seconds, cfg, load_simulation_config(), load_gnss_settings(),
+                                 args.start_tow)
+        for path, messages in ((args.vehicle_file, sim.vehicle), (args.base_file, sim.base)):
+            if path is not None:
+                with atomic_binary_output(path) as fh:
+                    fh.write(b"".join(m.data for m in messages))
+                print(f"{path}: {len(messages)} messages, {sum(len(m.data) for m in messages)} bytes")
     except DataError as err:
         log.error("%s", err)
         return 1
-    if not ephemerides:
-        log.error("%s: no GPS ephemerides", args.nav)
-        return 1
-    toes = sorted(e.toe_gps_ns for e in ephemerides)
-    median = toes[len(toes) // 2]
-    start_ns = (from_week_tow(median // (604_800 * NS_PER_S), args.start_tow) if args.start_tow is not None
-                else median)
-    lat, lon, h = cfg.base_position_deg_deg_m
-    base_e = earth.geodetic_to_ecef(math.radians(lat), math.radians(lon), h)
-    rot = earth.dcm_e_l(math.radians(lat), math.radians(lon))
-    offset, velocity = np.array(cfg.vehicle_offset_enu_m), np.array(cfg.vehicle_velocity_enu_mps)
-
-    def trajectory(t_ns: int) -> tuple[np.ndarray, np.ndarray]:
-        dt = (t_ns - start_ns) / NS_PER_S
-        return base_e + rot @ (offset + velocity * dt), rot @ velocity
-
-    n_epochs = max(1, round(args.seconds / sim_cfg.interval_s))
-    try:
-        store = EphemerisStore(settings.ephemeris, ephemerides)
-        result = simulate(store, iono, sim_cfg, start_ns, n_epochs, trajectory, base_e)
     except NavError as err:
         log.error("simulation failed: %s", err)
         return 1
-    vehicle = vehicle_stream(result.remote, result.truth.remote_pos_e, result.truth.remote_vel_e,
-                             ephemerides, cfg)
-    base = base_stream(result.master, base_e, ephemerides, cfg)
-    for path, messages in ((args.vehicle_file, vehicle), (args.base_file, base)):
-        if path is not None:
-            path.write_bytes(b"".join(m.data for m in messages))
-            print(f"{path}: {len(messages)} messages, {sum(len(m.data) for m in messages)} bytes")
     threads = []
     streamers = []
     if args.vehicle_pty:
         fd, pty_path = open_pty()
         print(f"vehicle UBX on pty {pty_path} (use serial:{pty_path})", flush=True)
         threads.append(threading.Thread(target=stream_paced,
-                                        args=(vehicle, pty_writer(fd), cfg.realtime_factor), daemon=True))
-    served = ((args.vehicle_tcp, vehicle, "vehicle UBX"), (args.base_tcp, base, "base RTCM 3"))
+                                        args=(sim.vehicle, pty_writer(fd), cfg.realtime_factor), daemon=True))
+    served = ((args.vehicle_tcp, sim.vehicle, "vehicle UBX"), (args.base_tcp, sim.base, "base RTCM 3"))
     for port, messages, what in served:
         if port is not None:
             streamer = TcpStreamer(messages, cfg.tcp_host, port, cfg.realtime_factor)

@@ -72,11 +72,12 @@ def test_dgps_with_negative_master_position(pair, tmp_path: Path, form: str, cap
     assert np.all(np.abs(traj.column("vel_n_mps")) < 0.1)          # static: DD-Doppler velocity ~0
     header = next(line for line in out.read_text().splitlines() if not line.startswith("#")).split(",")
     assert header[11:] == ["solution", "num_sats", "sd_north_m", "sd_east_m", "sd_up_m", "sd_vel_e_mps",
-                           "sd_vel_n_mps", "sd_vel_u_mps"]               # DESIGN.md output layout
+                           "sd_vel_n_mps", "sd_vel_u_mps", "sd_roll_deg", "sd_pitch_deg",
+                           "sd_heading_deg"]               # DESIGN.md output layout
     assert traj.solution == ["dgps"] * EPOCHS and np.all(traj.num_sats >= 4)
     assert np.all((traj.sd["north_m"] > 0.05) & (traj.sd["north_m"] < 1.0))
     assert np.all(np.linalg.norm(_errors(out), axis=1) < 2.0)
-    assert "(--master-position)" in out.read_text().splitlines()[1]
+    assert "(given)" in out.read_text().splitlines()[1]
 
 
 def test_master_position_defaults_to_the_header(pair, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

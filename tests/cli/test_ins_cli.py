@@ -87,18 +87,19 @@ def test_refusals_name_the_file(ideal_run: Path, tmp_path: Path, caplog: pytest.
     imu, truth = str(ideal_run / "imu.csv"), str(ideal_run / "truth.csv")
     common = ["--out", str(tmp_path / "x.csv"), "--config", str(ideal_run / "ideal.yaml")]
     assert main(["ins", "--imu", imu, "--initial", truth, "--start-tow", "1.5", *common]) == 2
-    assert "no row at --start-tow 1.5 s" in caplog.text
+    assert "--start-tow 1.5 s is outside the rows (345600.000..345780.000 s of week)" in caplog.text
     # IMU starting after the initial epoch
     lines = (ideal_run / "imu.csv").read_text().splitlines()
     late = tmp_path / "late.csv"
     late.write_text("\n".join(lines[:2] + lines[1000:1200]) + "\n")
     assert main(["ins", "--imu", str(late), "--initial", truth, *common]) == 2
-    assert "IMU data start after the initial epoch" in caplog.text
+    assert "late.csv: IMU data start at" in caplog.text and "after the initial epoch" in caplog.text
     # a dropped sample: named by file and line
     gap = tmp_path / "gap.csv"
     gap.write_text("\n".join(lines[:500] + lines[501:3000]) + "\n")
     assert main(["ins", "--imu", str(gap), "--initial", truth, *common]) == 2
     assert "gap.csv:501: gap or jitter in the 640 Hz samples (2.000 periods)" in caplog.text
+    assert not (tmp_path / "x.csv").exists() and not list(tmp_path.glob(".*partial"))   # nothing half-written
     bad_cfg = tmp_path / "bad.yaml"
     bad_cfg.write_text(mechanization_file(lowpass_cutoff_hz=400.0))
     assert main(["ins", "--imu", imu, "--initial", truth, "--out", str(tmp_path / "y.csv"),

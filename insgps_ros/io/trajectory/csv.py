@@ -1,20 +1,17 @@
-"""The trajectory CSV layout shared by outputs and references (../shared/DESIGN.md).
+"""Trajectory CSV files: the layout of :mod:`insgps_ros.io.trajectory.rows` (DESIGN.md).
 
-    gps_week,gps_tow_s,lat_deg,lon_deg,height_m,vel_e_mps,vel_n_mps,vel_u_mps,roll_deg,pitch_deg,heading_deg
-
-for the IMU point. Outputs add, in this order, ``solution`` (what produced the row: ``dgps``,
-``spp``, ``ins-dgps`` ...), ``num_sats``, the position sigmas ``sd_north_m,sd_east_m,sd_up_m`` and
-``sd_<column>`` for velocity and attitude in that column's units. Comment lines start with ``#``;
-the first other line is the header; columns are found by name. Empty cells (e.g. attitude of a GNSS-only
-solution) read as ``nan``. Velocities are ENU (local level), angles thesis convention, heading
-clockwise from North in [0, 360).
+Reading: comment lines start with ``#`` (anywhere before the header too); the first other line is
+the header; columns are found by name, extra columns are ignored, empty cells read as ``nan``.
+Writing: :func:`open_trajectory` streams :class:`~insgps_ros.io.trajectory.rows.TrajectoryRows`
+through :func:`insgps_ros.io.atomic.atomic_output`, so a failed run leaves no file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
@@ -22,15 +19,22 @@ from typing import TextIO
 import numpy as np
 import numpy.typing as npt
 
+from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
-from insgps_ros.nav.gpstime import from_week_tow, to_week_tow
+from insgps_ros.io.trajectory.rows import (
+    COLUMNS,
+    OUTPUT_COLUMNS,
+    VALUE_COLUMNS,
+    RowSource,
+    TrajectoryRows,
+    format_rows,
+)
+from insgps_ros.nav.gpstime import from_week_tow
 
-COLUMNS = ("gps_week", "gps_tow_s", "lat_deg", "lon_deg", "height_m", "vel_e_mps", "vel_n_mps",
-           "vel_u_mps", "roll_deg", "pitch_deg", "heading_deg")
-VALUE_COLUMNS = COLUMNS[2:]
+__all__ = ["COLUMNS", "OUTPUT_COLUMNS", "VALUE_COLUMNS", "Trajectory", "TrajectoryRows", "TrajectoryWriter",
+           "iter_rows", "open_trajectory", "read_trajectory", "write_trajectory"]
+
 _NUMERIC = frozenset([*COLUMNS, "num_sats"])
-LABEL_COLUMNS = ("solution", "num_sats")
-POSITION_SD = ("north_m", "east_m", "up_m")       # sd_north_m, sd_east_m, sd_up_m
 
 
 @dataclass
@@ -50,46 +54,39 @@ class Trajectory:
         return self.values[name]
 
 
-def _fmt(value: float, digits: int) -> str:
-    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
-
-
-_DIGITS = {"lat_deg": 9, "lon_deg": 9, "height_m": 4, "vel_e_mps": 4, "vel_n_mps": 4, "vel_u_mps": 4,
-           "roll_deg": 5, "pitch_deg": 5, "heading_deg": 5, "north_m": 3, "east_m": 3, "up_m": 3}
-
-
 class TrajectoryWriter:
-    """Streams rows of the trajectory layout to a text file.
+    """Writes the header, then :class:`TrajectoryRows` (or any :class:`RowSource`) as they come."""
 
-    ``labels``: add the ``solution`` and ``num_sats`` columns of output files. ``sd_columns``:
-    value columns and/or ``north_m``, ``east_m``, ``up_m``, written as ``sd_<name>`` in the
-    order of DESIGN.md (position sigmas first).
-    """
-
-    def __init__(self, out: TextIO, sd_columns: Sequence[str] = (), comments: Iterable[str] = (),
-                 labels: bool = False) -> None:
-        allowed = (*POSITION_SD, *VALUE_COLUMNS)
-        unknown = [c for c in sd_columns if c not in allowed]
-        if unknown:
-            raise DataError(f"unknown standard-deviation columns {unknown}; allowed: {allowed}")
+    def __init__(self, out: TextIO, comments: Iterable[str] = (), output: bool = True) -> None:
         self._out = out
-        self._sd = tuple(c for c in allowed if c in sd_columns)
-        self._labels = labels
+        self._output = output
+        self.rows = 0
         for line in comments:
             out.write(f"# {line}\n")
-        out.write(",".join([*COLUMNS, *(LABEL_COLUMNS if labels else ()), *(f"sd_{c}" for c in self._sd)])
-                  + "\n")
+        out.write(",".join(OUTPUT_COLUMNS if output else COLUMNS) + "\n")
 
-    def write(self, gps_ns: int, values: dict[str, float], sd: dict[str, float] | None = None,
-              solution: str = "", num_sats: int | None = None) -> None:
-        week, tow = to_week_tow(gps_ns)
-        cells = [str(week), f"{tow:.6f}"]
-        cells += [_fmt(values.get(c, math.nan), _DIGITS[c]) for c in VALUE_COLUMNS]
-        if self._labels:
-            cells += [solution, "" if num_sats is None else str(int(num_sats))]
-        sd = sd or {}
-        cells += [_fmt(sd.get(c, math.nan), _DIGITS[c] + 1) for c in self._sd]
-        self._out.write(",".join(cells) + "\n")
+    def write(self, rows: RowSource) -> None:
+        lines = format_rows(rows, self._output)
+        if lines:
+            self._out.write("\n".join(lines) + "\n")
+            self.rows += len(lines)
+
+
+@contextlib.contextmanager
+def open_trajectory(path: Path, comments: Iterable[str] = (), output: bool = True,
+                    allow_empty: bool = False) -> Iterator[TrajectoryWriter]:
+    """``with open_trajectory(path, ...) as w: w.write(rows)``: the file appears when the block
+    completes with rows written (``allow_empty``: a header-only file is a result too)."""
+    with atomic_output(path) as fh:
+        writer = TrajectoryWriter(fh, comments, output)
+        yield writer
+        if writer.rows == 0 and not allow_empty:
+            raise DataError(f"{path}: no rows to write")
+
+
+def write_trajectory(path: Path, rows: RowSource, comments: Iterable[str] = (), output: bool = True) -> None:
+    with open_trajectory(path, comments, output) as writer:
+        writer.write(rows)
 
 
 def iter_rows(path: Path) -> Iterator[tuple[int, int, dict[str, float]]]:

@@ -1,0 +1,156 @@
+"""GNSS-only solutions from the files a user brings (what ``insgps gnss`` runs).
+
+:func:`solve_gnss` reads the remote (and master) observations and the broadcast navigation, runs
+:mod:`insgps_ros.nav.gnss.pipeline` and returns the rows in the trajectory layout
+(:func:`gnss_rows`: antenna position, velocity from the Doppler, no attitude, ``solution`` =
+``dgps`` / ``spp``, ``num_sats``, east/north/up sigmas of position and velocity).
+
+The master position is the one given, else the master file's header (RINEX APPROX POSITION XYZ,
+or the station position a log reports): a header position is only as good as whoever wrote it,
+and the DGPS result inherits its error. A given position further than
+:data:`MASTER_HEADER_WARN_M` from the header's is reported in :attr:`GnssResult.warnings`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from insgps_ros.io import gnss_files
+from insgps_ros.io.errors import DataError
+from insgps_ros.io.rinex import read_nav_file
+from insgps_ros.io.trajectory.rows import TrajectoryRows
+from insgps_ros.nav import earth
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.pipeline import EpochSolution, PipelineStats, dgps_solutions, spp_solutions
+from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
+from insgps_ros.nav.gnss.solutions import cov_enu
+from insgps_ros.nav.gnss.types import FloatArray, GnssSystem, GpsEphemeris, ReceiverRole
+from insgps_ros.params.gnss import GnssSettings
+
+log = logging.getLogger(__name__)
+
+Mode = Literal["spp", "dgps"]
+# A master position this far from the master file's own header position is probably a mistake
+# (another station, a typo, a wrong datum): say so. Header positions of real stations are good to
+# metres, often better; 100 m leaves room for a rough header.
+MASTER_HEADER_WARN_M = 100.0
+
+
+@dataclass(frozen=True)
+class Broadcast:
+    """GPS ephemerides and Klobuchar coefficients of a navigation file (or log)."""
+
+    ephemerides: list[GpsEphemeris]
+    iono: KlobucharCoefficients
+    iono_source: str
+
+
+def load_broadcast(path: Path, default_iono: KlobucharCoefficients) -> Broadcast:
+    """Ephemerides of a RINEX navigation file or receiver log; its Klobuchar set, else the default."""
+    if gnss_files.sniff_format(path) == "rinex_nav":
+        nav = read_nav_file(path)
+        if nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None:
+            return Broadcast(nav.ephemerides, KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta),
+                             str(path))
+        return Broadcast(nav.ephemerides, default_iono, "config (the file has none)")
+    return Broadcast(gnss_files.load_gps_ephemerides(path), default_iono, "config (logs carry none)")
+
+
+@dataclass
+class GnssResult:
+    mode: Mode
+    rows: TrajectoryRows
+    stats: PipelineStats
+    master_pos_e: FloatArray | None
+    master_source: str
+    iono_source: str
+    comments: list[str]
+    warnings: list[str] = field(default_factory=list)
+
+
+def gnss_rows(solutions: Iterable[EpochSolution]) -> TrajectoryRows:
+    """Trajectory rows of epoch solutions: geodetic position, ENU velocity, ENU sigmas."""
+    sols = list(solutions)
+    n = len(sols)
+    pos = np.array([s.pos_e for s in sols], dtype=np.float64).reshape(n, 3)
+    lat, lon, h = earth.ecef_to_geodetic_array(pos)
+    vel = np.full((n, 3), math.nan)
+    sd_pos = np.full((n, 3), math.nan)
+    sd_vel = np.full((n, 3), math.nan)
+    for i, s in enumerate(sols):
+        r_l_e = earth.dcm_e_l(float(lat[i]), float(lon[i])).T
+        sd_pos[i] = np.sqrt(np.diag(cov_enu(s.pos_cov_e, s.pos_e)))
+        if s.vel_e is not None:
+            vel[i] = r_l_e @ s.vel_e
+        if s.vel_cov_e is not None:
+            sd_vel[i] = np.sqrt(np.diag(cov_enu(s.vel_cov_e, s.pos_e)))
+    return TrajectoryRows.build([s.gps_ns for s in sols], lat, lon, h, vel_enu=vel,
+                                solution=[s.mode for s in sols], num_sats=[s.n_satellites for s in sols],
+                                sd_enu_m=sd_pos, sd_vel_enu=sd_vel)
+
+
+def master_position(master: Path, given_e: Sequence[float] | None) -> tuple[FloatArray, str, list[str]]:
+    """The master position to use, where it came from, and warnings about it."""
+    header = gnss_files.load_station_position(master)
+    header_ok = header is not None and float(np.linalg.norm(header)) > 6.0e6
+    if given_e is None:
+        if not header_ok:
+            raise DataError(f"{master}: no station position in the header; give the master position")
+        assert header is not None
+        return np.asarray(header, dtype=np.float64), f"header of {master}", []
+    pos = np.asarray(given_e, dtype=np.float64)
+    warnings = []
+    if header_ok:
+        assert header is not None
+        off = float(np.linalg.norm(pos - np.asarray(header, dtype=np.float64)))
+        if off > MASTER_HEADER_WARN_M:
+            warnings.append(f"the master position given is {off:.0f} m from the position in the header of "
+                            f"{master}; check that both name the same station (the DGPS result inherits "
+                            "any error of the master position)")
+    return pos, "given", warnings
+
+
+def solve_gnss(settings: GnssSettings, remote: Path, nav: Path, master: Path | None = None,
+               master_pos_e: Sequence[float] | None = None, mode: Mode | None = None) -> GnssResult:
+    """SPP (no master) or DGPS with DD-Doppler velocity over whole files; rows for every epoch solved."""
+    mode = mode or ("dgps" if master is not None else "spp")
+    if mode == "dgps" and master is None:
+        raise DataError("DGPS needs master (base) observations")
+    if master_pos_e is not None and master is None:
+        raise DataError("a master position was given without master observations")
+    broadcast = load_broadcast(nav, settings.solver.klobuchar_default)
+    store = EphemerisStore(settings.ephemeris, broadcast.ephemerides)
+    if len(store) == 0:
+        raise DataError(f"{nav}: no usable GPS ephemeris")
+    systems = (GnssSystem.GPS,)         # what the solvers use
+    remote_epochs = gnss_files.load_observation_epochs(remote, ReceiverRole.REMOTE, "remote", systems)
+    stats = PipelineStats()
+    comments = [f"insgps gnss --mode {mode}: remote {remote}, nav {nav}"]
+    master_pos: FloatArray | None = None
+    source = ""
+    warnings: list[str] = []
+    if mode == "dgps":
+        assert master is not None
+        master_pos, source, warnings = master_position(master, master_pos_e)
+        comments.append(f"master {master} at ECEF {master_pos.round(4).tolist()} m ({source})")
+        master_epochs = gnss_files.load_observation_epochs(master, ReceiverRole.MASTER, "master", systems)
+        solutions = dgps_solutions(remote_epochs, master_epochs, master_pos, store, settings.solver,
+                                   settings.dd, broadcast.iono, stats)
+    else:
+        solutions = spp_solutions(remote_epochs, store, settings.solver, broadcast.iono, stats)
+    rows = gnss_rows(solutions)
+    if len(rows) == 0:
+        raise DataError(f"{remote}: no epoch could be solved ({stats.epochs} epochs read; "
+                        f"{summary_skipped(stats)})")
+    return GnssResult(mode, rows, stats, master_pos, source, broadcast.iono_source, comments, warnings)
+
+
+def summary_skipped(stats: PipelineStats) -> str:
+    return ", ".join(f"{k}: {v}" for k, v in sorted(stats.skipped.items())) or "nothing skipped"
