@@ -1,0 +1,285 @@
+"""The ekf node's filter: the forward filter of ``insgps process`` fed live, one epoch at a time.
+
+:class:`~insgps_ros.nav.filter.process.ForwardPass` is the forward filter (initialization, DD
+pseudorange and Doppler, dual-antenna heading, gate, feedback, yaw alignment, resets); here its
+event loop runs on data as they arrive instead of on whole files, so live and post-mission
+results come from the same code:
+
+- rows: :class:`~.rows.RowBuilder` from the raw samples (the same compensation as the
+  mechanization node, so both integrate identical rows);
+- remote epochs are paired with the master epoch nearest in time within ``max_pair_dt_s`` as soon
+  as a master epoch at or after the remote one has arrived, or after ``max_master_wait_s`` of IMU
+  data without one (a base-data gap: the epoch is processed single-receiver);
+- an event (GNSS epoch or heading) at time t is processed once the rows reach t + ``hold_s``,
+  so that an epoch's messages arriving in one burst are all in (a heading whose time has already
+  been passed is counted and dropped, never applied out of order);
+- initialization waits until ``init_wait_s`` of rows follow the first epoch (levelling needs
+  them: §3.4, and the static test looks ahead).
+
+After each epoch :meth:`LiveFilter.step` returns an :class:`EpochResult`: the corrected state at
+the epoch, its covariance, the sensor-error estimates and what the updates did. The forward
+record is trimmed to its last epoch (live runs do not smooth). :meth:`initialize_from` restarts
+the filter from a running INS (the mechanization node's state and covariance) instead of GNSS:
+what a restarted ekf process does.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from insgps_ros.nav.errors import NavError
+from insgps_ros.nav.filter import measurements as meas
+from insgps_ros.nav.filter import states as ix
+from insgps_ros.nav.filter.engine import InsEngine
+from insgps_ros.nav.filter.kalman import UpdateResult
+from insgps_ros.nav.filter.process import (
+    ForwardPass,
+    GnssInputs,
+    GnssSource,
+    HeadingObservation,
+    ProcessOptions,
+)
+from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord
+from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.nav.live.rows import RowBuilder
+from insgps_ros.nav.strapdown import StrapdownState
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class LiveSettings:
+    max_master_wait_s: float = 2.0
+    hold_s: float = 0.2
+    init_wait_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_master_wait_s", "hold_s", "init_wait_s"):
+            if not getattr(self, name) >= 0.0:
+                raise NavError(f"live filter: {name} = {getattr(self, name)} must be >= 0")
+
+
+@dataclass(frozen=True)
+class EpochResult:
+    gps_ns: int
+    kind: str                        # "start", "gnss", "heading", "virtual", "restart"
+    state: StrapdownState            # after the update and feedback
+    covariance: FloatArray
+    gyro_drift_b: FloatArray
+    accel_bias_b: FloatArray
+    mode: str                        # "ins-dgps", "ins-spp", "ins-free", "ins-align"
+    num_sats: int
+    updates: tuple[UpdateResult, ...]
+
+
+class LiveFilter:
+    def __init__(self, options: ProcessOptions, gnss: GnssInputs, rows: RowBuilder,
+                 settings: LiveSettings | None = None) -> None:
+        self.settings = settings or LiveSettings()
+        self.rows = rows
+        self.gnss = gnss
+        self.stats: Counter[str] = Counter()
+        self.source = GnssSource(gnss, self.stats)
+        self.source.pairs = []
+        self._remote: deque[ObservationEpoch] = deque()
+        self._master: deque[ObservationEpoch] = deque()
+        self._headings: deque[HeadingObservation] = deque()
+        empty = rows.store.rows()
+        self.fp = ForwardPass(empty, gnss, None, [], options, self.source, None)
+        self.fp.stats = self.stats
+        self._seen_results = 0
+
+    # ----------------------------------------------------------------- inputs
+    def add_samples(self, times_ns: IntArray, samples: FloatArray) -> None:
+        _, joined = self.rows.add_samples(times_ns, samples)
+        if not joined and self.fp.engine is not None:
+            self.stats["filter lost: gap in the IMU data"] += 1
+            self._restart_pass()
+
+    def add_remote(self, epoch: ObservationEpoch) -> None:
+        if self._remote and epoch.gps_ns <= self._remote[-1].gps_ns:
+            self.stats["remote epoch out of order (dropped)"] += 1
+            return
+        self._remote.append(epoch)
+
+    def add_master(self, epoch: ObservationEpoch) -> None:
+        if self._master and epoch.gps_ns <= self._master[-1].gps_ns:
+            self.stats["master epoch out of order (dropped)"] += 1
+            return
+        self._master.append(epoch)
+        if epoch.station_position_e_m is not None and self.gnss.master_pos_e is None:
+            self.set_master_position(epoch.station_position_e_m)
+
+    def set_master_position(self, pos_e: FloatArray) -> None:
+        self.gnss.master_pos_e = np.asarray(pos_e, dtype=np.float64)
+        if self.gnss.master is None:
+            self.gnss.master = []
+
+    def add_ephemeris(self, eph: GpsEphemeris) -> None:
+        self.gnss.store.add(eph)
+
+    def add_heading(self, heading: HeadingObservation) -> None:
+        self._headings.append(heading)
+
+    # ----------------------------------------------------------------- pairing
+    def _pair_ready(self, data_now_ns: int) -> None:
+        max_dt = round(self.gnss.dd.max_pair_dt_s * NS_PER_S)
+        wait = round(self.settings.max_master_wait_s * NS_PER_S)
+        dgps = self.gnss.master_pos_e is not None
+        while self._remote:
+            rem = self._remote[0]
+            while self._master and self._master[0].gps_ns < rem.gps_ns - max_dt:
+                self._master.popleft()                     # too old for any later remote epoch
+            later = any(m.gps_ns >= rem.gps_ns for m in self._master)
+            if dgps and not later and data_now_ns - rem.gps_ns < wait:
+                return                                     # its master epoch may still come
+            near = [m for m in self._master if abs(m.gps_ns - rem.gps_ns) <= max_dt]
+            best = min(near, key=lambda m: abs(m.gps_ns - rem.gps_ns)) if near and dgps else None
+            self.source.pairs.append((rem, best))
+            self._remote.popleft()
+
+    # ----------------------------------------------------------------- the loop
+    def _restart_pass(self) -> None:
+        self.fp.engine = None
+        self.fp.gsf = None
+        self.fp.aligned = False
+        self.fp.record = ForwardRecord()
+
+    def initialize_from(self, state: StrapdownState, covariance: FloatArray, gyro_drift_b: FloatArray,
+                        accel_bias_b: FloatArray) -> bool:
+        """Start from a running INS at ``state.gps_ns`` (within the stored rows); False if impossible."""
+        rows = self.rows.store.rows()
+        if len(rows) == 0 or not rows.start_ns <= state.gps_ns <= rows.end_ns:
+            return False
+        fp = self.fp
+        fp.rows = rows
+        eng = InsEngine(state, covariance, fp.cfg, fp.opt.strapdown, gyro_drift_b, accel_bias_b)
+        eng.set_rows(rows)
+        fp.engine = eng
+        fp.aligned = True
+        fp.aligned_at_start = True
+        fp.aligned_ns = state.gps_ns
+        fp.last_epoch_ns = state.gps_ns
+        fp.last_mode = "ins-free"
+        fp.record = ForwardRecord()
+        n = ix.N_STATES
+        fp.record.add_epoch(EpochRecord(state.gps_ns, "start", np.eye(n), eng.p.copy(), eng.p.copy(),
+                                        np.zeros(n), "ins-free", 0, chain_break=True))
+        # epochs older than the state can no longer be used
+        self.source.pairs = [p for p in self.source.pairs[self.source.i:] if p[0].gps_ns > state.gps_ns]
+        self.source.i = 0
+        self.source.cache.clear()
+        self.stats["initialized from the running INS"] += 1
+        return True
+
+    @property
+    def initialized(self) -> bool:
+        return self.fp.engine is not None
+
+    def step(self) -> list[EpochResult]:
+        rows = self.rows.store.rows()
+        if len(rows) == 0:
+            return []
+        fp = self.fp
+        fp.rows = rows
+        data_now = rows.end_ns
+        self._pair_ready(data_now)
+        hold = round(self.settings.hold_s * NS_PER_S)
+        out: list[EpochResult] = []
+        if fp.engine is None:
+            tag = self.source.peek_tag()
+            if tag is None or data_now < tag + round(self.settings.init_wait_s * NS_PER_S):
+                return []
+            if tag < rows.start_ns:
+                self.source.advance()
+                self.stats["epoch: before the stored IMU rows"] += 1
+                return []
+            fp.headings = list(self._headings)
+            try:
+                first = fp._initialize(self.source, [], None)
+            except NavError as err:
+                self.stats[f"initialization failed: {err}"] += 1
+                return []
+            if first is None:
+                return []
+            out.append(self._result("start"))
+        eng = fp.engine
+        assert eng is not None
+        eng.set_rows(rows)
+        while True:
+            src = self.source
+            nxt = None
+            while src.peek_tag() is not None:
+                approx = meas.antenna(eng.state, fp.cfg.lever_arm_b_m, eng.last_omega_ib_b).pos_e
+                ep = src.prepare(approx)
+                if ep is None or ep.reception_ns <= eng.state.gps_ns:
+                    if ep is not None:
+                        self.stats["epoch: before the filter time"] += 1
+                    src.advance()
+                    continue
+                nxt = ep
+                break
+            while self._headings and self._headings[0].gps_ns <= eng.state.gps_ns:
+                self._headings.popleft()
+                self.stats["heading: late (dropped)"] += 1
+            head = self._headings[0] if self._headings else None
+            t_g = nxt.reception_ns if nxt is not None else None
+            t_h = head.gps_ns if head is not None else None
+            if t_g is None and t_h is None:
+                break
+            take_gnss = t_h is None or (t_g is not None and t_g <= t_h)
+            t_next = t_g if take_gnss else t_h
+            assert t_next is not None
+            if t_next + hold > data_now:
+                break                                    # wait for the rows (and late messages)
+            try:
+                fp._advance_with_virtual(t_next)
+                if take_gnss:
+                    assert nxt is not None
+                    fp._gnss_epoch(nxt)
+                    src.advance()
+                else:
+                    assert head is not None
+                    self._headings.popleft()
+                    fp._heading_epoch(head)
+            except NavError as err:
+                self.stats[f"filter error: {err}"] += 1
+                self._restart_pass()
+                return out
+            eng = fp.engine
+            assert eng is not None
+            out.append(self._result("gnss" if take_gnss else "heading"))
+        self._trim()
+        return out
+
+    def _result(self, kind: str) -> EpochResult:
+        fp = self.fp
+        eng = fp.engine
+        assert eng is not None
+        new = tuple(fp.results[self._seen_results:])
+        self._seen_results = len(fp.results)
+        mode = fp.last_mode if fp.aligned else "ins-align"
+        return EpochResult(eng.state.gps_ns, kind, eng.state, eng.p.copy(), eng.gyro_drift_b.copy(),
+                           eng.accel_bias_b.copy(), mode, fp.last_num_sats, new)
+
+    def _trim(self) -> None:
+        fp = self.fp
+        if len(fp.record.epochs) > 2:
+            last = fp.record.epochs[-1]
+            fp.record = ForwardRecord()
+            fp.record.add_epoch(last)
+        if len(fp.results) > 1000:
+            fp.results = fp.results[-10:]
+            self._seen_results = len(fp.results)
+        src = self.source
+        if src.i > 200:
+            src.pairs = src.pairs[src.i:]
+            src.cache = {k - src.i: v for k, v in src.cache.items() if k >= src.i}
+            src.i = 0
+

@@ -1,0 +1,89 @@
+"""64 Hz compensated rows from raw samples with GPS times: the input both live nodes share.
+
+Raw samples -> :class:`~.resample.GridResampler` (the exact 640 Hz GPS grid) ->
+:class:`~insgps_ros.nav.imu.compensation.ImuCompensator` -> rows *without* the filter's feedback
+(the engine subtracts its own estimates: :mod:`insgps_ros.nav.filter.engine`) kept for a window.
+A gap in the samples restarts the low-pass at the next sample and the store at the next row; the
+caller learns it from ``joined = False``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import numpy.typing as npt
+
+from insgps_ros.nav.filter.engine import ImuRows
+from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.nav.imu.compensation import ImuCompensator
+from insgps_ros.nav.live.resample import GridResampler
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+class RowStore:
+    """64 Hz rows in time order, trimmed to a window; contiguous (a gap clears it)."""
+
+    def __init__(self, dt_ns: int, keep_ns: int) -> None:
+        self.dt_ns = dt_ns
+        self.keep_ns = keep_ns
+        self.t = np.empty(0, np.int64)
+        self.w = np.empty((0, 3))
+        self.f = np.empty((0, 3))
+
+    def add(self, t: IntArray, w: FloatArray, f: FloatArray) -> bool:
+        """Append; False (and the store restarts with these rows) when they do not follow on."""
+        joined = True
+        if len(self.t) and len(t) and int(t[0]) - int(self.t[-1]) != self.dt_ns:
+            self.t, self.w, self.f = np.empty(0, np.int64), np.empty((0, 3)), np.empty((0, 3))
+            joined = False
+        self.t = np.concatenate([self.t, t])
+        self.w = np.vstack([self.w, w])
+        self.f = np.vstack([self.f, f])
+        if len(self.t) and int(self.t[-1]) - int(self.t[0]) > 1.25 * self.keep_ns:
+            cut = int(np.searchsorted(self.t, int(self.t[-1]) - self.keep_ns))
+            self.t, self.w, self.f = self.t[cut:], self.w[cut:], self.f[cut:]
+        return joined
+
+    def rows(self) -> ImuRows:
+        return ImuRows(self.t, self.w, self.f, self.dt_ns)
+
+    @property
+    def start_ns(self) -> int:
+        return int(self.t[0]) - self.dt_ns if len(self.t) else 0
+
+    @property
+    def end_ns(self) -> int:
+        return int(self.t[-1]) if len(self.t) else 0
+
+
+
+class RowBuilder:
+    def __init__(self, compensator: ImuCompensator, history_s: float) -> None:
+        self.compensator = compensator
+        design = compensator.averager.design
+        self.resampler = GridResampler(design.sample_period_ns)
+        self.store = RowStore(design.output_period_ns, round(history_s * NS_PER_S))
+        self.counts: Counter[str] = Counter()
+
+    def add_samples(self, times_ns: IntArray, samples: FloatArray) -> tuple[int, bool]:
+        """(new rows, joined): joined is False when the new rows do not follow the stored ones."""
+        new = 0
+        joined = True
+        averager = self.compensator.averager
+        for grid, values in self.resampler.process(times_ns, samples):
+            if averager.next_sample_ns is not None and int(grid[0]) != averager.next_sample_ns:
+                self.counts["sample_gaps"] += 1
+                averager.reset()                    # restart the low-pass after the gap
+            block = self.compensator.process(int(grid[0]), values)
+            if len(block) == 0:
+                continue
+            w = block.omega_ib_b + self.compensator.gyro_drift_b
+            f = block.f_b + self.compensator.accel_bias_b
+            if not self.store.add(block.gps_ns_end, w, f):
+                self.counts["row_gaps"] += 1
+                joined = False
+            new += len(block)
+        return new, joined
