@@ -17,3 +17,25 @@ imu_sampler:
     daq_range_V: 10.0
     daq_bits: 16
     daq_gains: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 1.0]  # assumed: largest gain keeping ±2.5 V unclipped (±5 V)
+    # The sampler (insgps_ros/io/daq). Shipped for an NI board; `insgps run --simulate` switches to
+    # the simulated backend.
+    backend: "nidaqmx"                 # simulated | nidaqmx
+    sample_rate_hz: 640.0              # §2.2 (must match mechanization.yaml sample_rate_hz)
+    block_samples: 10                  # one 64 Hz output per block: 15.6 ms of data, latency below 20 ms
+    buffer_s: 10.0                     # DAQ buffer; a reader stalled longer loses samples (flagged)
+    timing_mode: "pps_start_trigger"   # local_clock (simulated) | pps_start_trigger | gps_sample_clock | software_start
+    read_latency_ms: 2.0               # a block is read about 2 ms after its last sample (poll + USB/PCI)
+    read_latency_sigma_ms: 2.0
+    rate_error_sigma_ppm: 50.0         # DAQ timebase accuracy (M-series: 50 ppm)
+    trigger_latency_sigma_ns: 100.0    # PFI digital edge start trigger
+    uniform_tolerance_ns: 1000.0       # per-sample times when the samples are more than 1 us off the grid
+    max_pending_blocks: 640            # 10 s at 10 samples per block before a clock model arrives
+    nidaq_device: "Dev1"
+    nidaq_channels: "ai0,ai1,ai2,ai3,ai4,ai5,ai6"
+    nidaq_terminal_config: "DIFF"      # the MotionPak outputs are referred to its own ground (§2.2)
+    nidaq_min_V: [-5.0, -5.0, -5.0, -5.0, -5.0, -5.0, -10.0]   # ±10 V / the gains above
+    nidaq_max_V: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 10.0]
+    nidaq_start_trigger_source: "/Dev1/PFI0"   # the receiver's 1PPS
+    nidaq_sample_clock_source: ""               # gps_sample_clock: e.g. /Dev1/PFI1 (time pulse at 640 Hz)
+    nidaq_poll_interval_s: 0.002
+    simulation_file: ""                # set by insgps run --simulate

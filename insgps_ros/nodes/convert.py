@@ -8,6 +8,7 @@ nodes). Times: every ``header.stamp`` is the time of validity in GPS time conver
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -22,12 +23,18 @@ from insgps_ros.io.daq.tagger import TaggedBlock
 from insgps_ros.io.receivers.types import FixType, ReceiverFix
 from insgps_ros.nav import earth
 from insgps_ros.nav.gnss import types as gt
-from insgps_ros.nav.gpstime import NS_PER_S, from_unix_ns, to_unix_ns
+from insgps_ros.nav.gpstime import NS_PER_S, from_unix_ns, leap_seconds_at, to_unix_ns
 from insgps_ros.nav.timing.discipline import ClockEstimate
 from insgps_ros.nav.timing.timebase import ClockStatus
 
 
 # ------------------------------------------------------------------ time
+def leap_seconds(gps_ns: int) -> int:
+    """GPS - UTC at a GPS time, from the leap-second table of :mod:`insgps_ros.nav.gpstime`."""
+    day = dt.datetime.fromtimestamp(to_unix_ns(int(gps_ns)) // NS_PER_S, tz=dt.UTC).date()
+    return leap_seconds_at(day)
+
+
 def stamp(gps_ns: int, leap_seconds: int) -> Time:
     """GPS ns -> ROS time (UTC)."""
     sec, nsec = divmod(to_unix_ns(int(gps_ns), leap_seconds), NS_PER_S)

@@ -60,6 +60,8 @@ class SimulatedDaq:
         self._restarts: list[SegmentStart] = []
 
     def start(self) -> SegmentStart:
+        # the drive (and the MotionPak's truth) begins at the simulation epoch
+        self.world.sleep_until(self.trajectory.start_gps_ns + 1, self._stop)
         self._start_local = self.clock.now_ns()
         self._next = 0
         return SegmentStart(0, self._start_local)

@@ -72,9 +72,9 @@ class SimulatedOscillator:
             self._phase = np.concatenate([self._phase, self._phase[-1] + np.cumsum(freq)])
 
     def _seconds_index(self, since_epoch_ns: FloatArray) -> IntArray:
-        if np.any(since_epoch_ns < 0):
-            raise NavError("oscillator: time before the simulation epoch")
-        k = np.floor(since_epoch_ns / NS_PER_S).astype(np.int64)
+        """Second index of each time; before the epoch the oscillator runs at its first second's
+        frequency (index 0, extrapolated backwards), so processes started early read a clock too."""
+        k = np.maximum(np.floor(since_epoch_ns / NS_PER_S), 0).astype(np.int64)
         self._extend(int(k.max(initial=0)) + 1)
         return k
 
@@ -95,6 +95,7 @@ class SimulatedOscillator:
         self._seconds_index(np.maximum(guess, 0.0) + 10 * NS_PER_S)
         knots = np.arange(len(self._phase)) * float(NS_PER_S) + self._phase
         k = np.clip(np.searchsorted(knots, rel, side="right") - 1, 0, len(self._freq_ppb) - 1)
+        # (before the epoch, rel < 0: k = 0 and frac_s < 0, the same linear piece extended)
         frac_s = (rel - knots[k]) / (NS_PER_S * (1.0 + self._freq_ppb[k] * 1e-9))
         out: IntArray = self.epoch_gps_ns + k * NS_PER_S + np.rint(frac_s * NS_PER_S).astype(np.int64)
         return out

@@ -1,0 +1,27 @@
+"""QoS profiles of the graph's topics (one place, so publishers and subscribers match).
+
+- :data:`SENSOR` — high-rate streams (RawImuBlock, 64 Hz Imu and InsState): the sensor-data
+  profile (keep last, volatile: a late joiner gets new data, not a backlog) but RELIABLE with a
+  deep history (100 messages: seconds of data), because a lost RawImuBlock is lost data and the
+  samples must add up (issue 11). A best-effort subscriber (a viewer) still matches it.
+- :data:`EVENTS` — per-epoch messages (observations, corrections, fixes, clock models): reliable,
+  keep last 50.
+- :data:`LATCHED` — state that a (re)starting node needs at once: ephemerides and station
+  positions, reliable and transient-local with room for two sets of 32 satellites, so a restarted
+  ekf has every ephemeris without waiting 30 s for the next broadcast.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rclpy.qos import QoSProfile as _QoSProfile
+
+QoSProfile: Any = _QoSProfile          # its __init__ is not annotated
+SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=64, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)

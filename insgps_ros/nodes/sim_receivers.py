@@ -1,0 +1,224 @@
+"""The simulated receivers of ``insgps run --simulate``: real UBX and RTCM 3 bytes, paced by the world.
+
+Not a ROS node: simulated *hardware*. From the run's simulation.yaml (and the config folder's
+receiver_sim.yaml, gnss_sim.yaml, gnss.yaml, ekf.yaml for the lever arm) it simulates the GPS
+observables of the drive's antenna and of the static base with real broadcast ephemerides
+(:func:`insgps_ros.nav.gnss.simulate.simulate`), encodes them (:mod:`insgps_ros.io.receivers.sim`)
+and writes them when the simulated world reaches each message's output time:
+
+- the vehicle receiver's data port (a pty, read by the gps_parser like a serial port): RXM-RAWX,
+  RXM-SFRBX, NAV-PVT, NAV-RELPOSNED (dual-antenna heading of the true body heading plus noise);
+- its second port (another pty, read by the timebase): TIM-TP before every PPS edge;
+- the base (a TCP server, read by the gps_parser as ``tcp:HOST:PORT``): RTCM 3 MSM, 1005, 1019.
+
+It prints one JSON line with the pty paths and the TCP port, then streams. The observables are
+simulated ``chunk_epochs`` at a time ahead of the pace, so a long drive starts at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import socket
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from insgps_ros.io.gnss_files import load_gps_ephemerides
+from insgps_ros.io.receivers.sim import Timed, base_stream, open_pty, pty_writer, vehicle_stream
+from insgps_ros.io.timing.clocks import SimWorld
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.simulate import simulate
+from insgps_ros.nav.gnss.types import GpsEphemeris
+from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.nav.live.drive import SimulatedDrive, build_drive
+from insgps_ros.params.files import config_path
+
+log = logging.getLogger("insgps.sim_receivers")
+CHUNK_EPOCHS = 60
+
+
+def load_drive(
+    simulation_file: Path, config_dir: Path | None
+) -> tuple[SimulatedDrive, SimWorld, list[GpsEphemeris]]:
+    """The drive, the world and the ephemerides of a run (what the evaluation also rebuilds)."""
+    from insgps_ros.params import ekf as ekf_params
+    from insgps_ros.params.receiver_sim import load_sim_receiver_config
+    from insgps_ros.params.simulation import load_simulation
+
+    sim = load_simulation(simulation_file)
+    rcfg = load_sim_receiver_config(_in(config_dir, "receiver_sim.yaml"))
+    ekf = ekf_params.load_ekf_settings(_in(config_dir, "ekf.yaml"))
+    lat, lon, h = rcfg.base_position_deg_deg_m
+    drive = build_drive(
+        sim.epoch_gps_ns,
+        lat,
+        lon,
+        h,
+        sim.vehicle_start_offset_enu_m,
+        sim.vehicle_heading_deg,
+        sim.drive_minutes,
+        ekf.filter.lever_arm_b_m,
+    )
+    return drive, sim.world(), load_gps_ephemerides(sim.nav_file)
+
+
+def _in(folder: Path | None, name: str) -> Path:
+    if folder is not None and (folder / name).is_file():
+        return folder / name
+    return config_path(name)
+
+
+class Streams:
+    """Generates the three byte streams chunk by chunk (a generator per stream, in time order)."""
+
+    def __init__(self, simulation_file: Path, config_dir: Path | None) -> None:
+        from insgps_ros.params.gnss import load_gnss_settings
+        from insgps_ros.params.gnss_sim import load_simulation_config
+        from insgps_ros.params.receiver_sim import load_sim_receiver_config
+
+        self.drive, self.world, self.ephemerides = load_drive(simulation_file, config_dir)
+        self.rcfg = load_sim_receiver_config(_in(config_dir, "receiver_sim.yaml"))
+        self.sim_cfg = load_simulation_config(_in(config_dir, "gnss_sim.yaml"))
+        settings = load_gnss_settings(_in(config_dir, "gnss.yaml"))
+        self.store = EphemerisStore(settings.ephemeris, self.ephemerides)
+        self.iono = settings.solver.klobuchar_default
+        self.interval_ns = round(self.sim_cfg.interval_s * NS_PER_S)
+
+    def _heading(self, gps_ns: int) -> tuple[float, float] | None:
+        t = self.drive.trajectory.sample_gps(np.array([gps_ns], dtype=np.int64))
+        return float(t.heading_rad[0]), float(t.pitch_rad[0])
+
+    def chunks(self) -> Iterator[tuple[list[Timed], list[Timed], list[Timed]]]:
+        """(vehicle data, vehicle TIM-TP, base) message lists, chunk after chunk to the drive's end."""
+        # epochs from one interval after the start to one before the end: the receiver clock bias puts
+        # the true reception times a little off the tags, and the drive must cover them
+        start = self.drive.start_gps_ns + self.interval_ns
+        n_total = int((self.drive.end_gps_ns - start) // self.interval_ns)
+        first = 0
+        while first < n_total:
+            n = min(CHUNK_EPOCHS, n_total - first)
+            t0 = start + first * self.interval_ns
+            result = simulate(
+                self.store, self.iono, self.sim_cfg, t0, n, self.drive.antenna, self.drive.base_pos_e
+            )
+            vehicle = vehicle_stream(
+                result.remote,
+                result.truth.remote_pos_e,
+                result.truth.remote_vel_e,
+                self.ephemerides,
+                self.rcfg,
+                self._heading,
+            )
+            base = base_stream(result.master, self.drive.base_pos_e, self.ephemerides, self.rcfg)
+            yield (
+                [m for m in vehicle if m.what != "TIM-TP"],
+                [m for m in vehicle if m.what == "TIM-TP"],
+                base,
+            )
+            first += n
+
+
+def _pace(
+    world: SimWorld, messages: list[Timed], write: Callable[[bytes], None], stop: threading.Event
+) -> None:
+    for m in messages:
+        if not world.sleep_until(m.out_ns, stop):
+            return
+        try:
+            write(m.data)
+        except OSError as err:
+            log.warning("write failed (%s): the reader is gone", err)
+            return
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m insgps_ros.nodes.sim_receivers")
+    parser.add_argument("--simulation", type=Path, required=True, help="the run's simulation.yaml")
+    parser.add_argument("--config", type=Path, help="config folder (default: the shipped config)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s sim_receivers: %(message)s")
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    streams = Streams(args.simulation, args.config)
+    vehicle_fd, vehicle_path = open_pty()
+    timing_fd, timing_path = open_pty()
+    base = _BaseServer(streams.rcfg.tcp_host)
+    print(json.dumps({"vehicle": vehicle_path, "timing": timing_path, "base_tcp": base.port}), flush=True)
+    write_vehicle, write_timing = pty_writer(vehicle_fd), pty_writer(timing_fd)
+    threads: list[threading.Thread] = []
+    try:
+        for vehicle, timing, base_msgs in streams.chunks():
+            for t in threads:
+                while t.is_alive() and not stop.is_set():
+                    t.join(0.2)
+            if stop.is_set():
+                break
+            threads = [
+                threading.Thread(target=_pace, args=(streams.world, msgs, w, stop), daemon=True)
+                for msgs, w in ((vehicle, write_vehicle), (timing, write_timing), (base_msgs, base.write))
+            ]
+            for t in threads:
+                t.start()
+            # generate the next chunk while this one streams
+        for t in threads:
+            while t.is_alive() and not stop.is_set():
+                t.join(0.2)
+    finally:
+        stop.set()
+        base.close()
+        os.close(vehicle_fd)
+        os.close(timing_fd)
+    log.info("simulated receivers stopped")
+    return 0
+
+
+class _BaseServer:
+    """The base receiver's TCP port: every connected client gets the stream from when it connects."""
+
+    def __init__(self, host: str) -> None:
+        self._server = socket.create_server((host, 0))
+        self._server.settimeout(0.2)
+        self.port = int(self._server.getsockname()[1])
+        self._clients: list[socket.socket] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self) -> None:
+        while not self._stop.is_set():
+            try:
+                client, _ = self._server.accept()
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            with self._lock:
+                self._clients.append(client)
+
+    def write(self, data: bytes) -> None:
+        with self._lock:
+            for client in list(self._clients):
+                try:
+                    client.sendall(data)
+                except OSError:
+                    self._clients.remove(client)  # that reader went away (a restarting node)
+                    client.close()
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._lock:
+            for client in self._clients:
+                client.close()
+        self._server.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
