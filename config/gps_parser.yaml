@@ -15,6 +15,7 @@ gps_parser:
     serial_timeout_s: 0.05      # serial read timeout: the latency added to a frame
     read_chunk_bytes: 4096      # bytes asked from a source per read
     connect_timeout_s: 10.0     # tcp: sources
+    reconnect_delay_s: 1.0      # the node reopens a source that failed (unplugged, caster down) after this
     # NTRIP client (master_source "ntrip")
     ntrip_host: "rtk2go.com"
     ntrip_port: 2101

@@ -22,3 +22,4 @@ simulation:
     imu_power_on_before_start_s: 1800.0   # the thesis warmed the MotionPak up 30 min first
     epoch_gps_ns: 0                    # set by insgps run in the run folder's copy
     start_monotonic_ns: 0              # set by insgps run in the run folder's copy
+    config_dir: ""                     # set by insgps run in the run folder's copy

@@ -35,58 +35,27 @@ from insgps_ros.io.receivers.sim import Timed, base_stream, open_pty, pty_writer
 from insgps_ros.io.timing.clocks import SimWorld
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.simulate import simulate
-from insgps_ros.nav.gnss.types import GpsEphemeris
 from insgps_ros.nav.gpstime import NS_PER_S
-from insgps_ros.nav.live.drive import SimulatedDrive, build_drive
-from insgps_ros.params.files import config_path
 
 log = logging.getLogger("insgps.sim_receivers")
 CHUNK_EPOCHS = 60
 
 
-def load_drive(
-    simulation_file: Path, config_dir: Path | None
-) -> tuple[SimulatedDrive, SimWorld, list[GpsEphemeris]]:
-    """The drive, the world and the ephemerides of a run (what the evaluation also rebuilds)."""
-    from insgps_ros.params import ekf as ekf_params
-    from insgps_ros.params.receiver_sim import load_sim_receiver_config
-    from insgps_ros.params.simulation import load_simulation
-
-    sim = load_simulation(simulation_file)
-    rcfg = load_sim_receiver_config(_in(config_dir, "receiver_sim.yaml"))
-    ekf = ekf_params.load_ekf_settings(_in(config_dir, "ekf.yaml"))
-    lat, lon, h = rcfg.base_position_deg_deg_m
-    drive = build_drive(
-        sim.epoch_gps_ns,
-        lat,
-        lon,
-        h,
-        sim.vehicle_start_offset_enu_m,
-        sim.vehicle_heading_deg,
-        sim.drive_minutes,
-        ekf.filter.lever_arm_b_m,
-    )
-    return drive, sim.world(), load_gps_ephemerides(sim.nav_file)
-
-
-def _in(folder: Path | None, name: str) -> Path:
-    if folder is not None and (folder / name).is_file():
-        return folder / name
-    return config_path(name)
-
-
 class Streams:
     """Generates the three byte streams chunk by chunk (a generator per stream, in time order)."""
 
-    def __init__(self, simulation_file: Path, config_dir: Path | None) -> None:
+    def __init__(self, simulation_file: Path) -> None:
         from insgps_ros.params.gnss import load_gnss_settings
         from insgps_ros.params.gnss_sim import load_simulation_config
         from insgps_ros.params.receiver_sim import load_sim_receiver_config
+        from insgps_ros.params.simulation import load_drive, load_simulation
 
-        self.drive, self.world, self.ephemerides = load_drive(simulation_file, config_dir)
-        self.rcfg = load_sim_receiver_config(_in(config_dir, "receiver_sim.yaml"))
-        self.sim_cfg = load_simulation_config(_in(config_dir, "gnss_sim.yaml"))
-        settings = load_gnss_settings(_in(config_dir, "gnss.yaml"))
+        sim = load_simulation(simulation_file)
+        self.drive, self.world = load_drive(sim), sim.world()
+        self.ephemerides = load_gps_ephemerides(sim.nav_file)
+        self.rcfg = load_sim_receiver_config(sim.config_file("receiver_sim.yaml"))
+        self.sim_cfg = load_simulation_config(sim.config_file("gnss_sim.yaml"))
+        settings = load_gnss_settings(sim.config_file("gnss.yaml"))
         self.store = EphemerisStore(settings.ephemeris, self.ephemerides)
         self.iono = settings.solver.klobuchar_default
         self.interval_ns = round(self.sim_cfg.interval_s * NS_PER_S)
@@ -141,13 +110,12 @@ def _pace(
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m insgps_ros.nodes.sim_receivers")
     parser.add_argument("--simulation", type=Path, required=True, help="the run's simulation.yaml")
-    parser.add_argument("--config", type=Path, help="config folder (default: the shipped config)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s sim_receivers: %(message)s")
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    streams = Streams(args.simulation, args.config)
+    streams = Streams(args.simulation)
     vehicle_fd, vehicle_path = open_pty()
     timing_fd, timing_path = open_pty()
     base = _BaseServer(streams.rcfg.tcp_host)

@@ -108,6 +108,20 @@ def run_node(name: str, specs: Sequence[ParamSpec], build: Callable[[NodeContext
     return status
 
 
+def publish(publisher: Any, msg: Any) -> bool:
+    """Publish from a worker thread; False (nothing raised) once the context is shutting down
+    (rclpy's signal handler shuts it down before ``app.close()`` has stopped the threads)."""
+    import rclpy
+
+    try:
+        publisher.publish(msg)
+        return True
+    except Exception:
+        if not rclpy.ok():  # type: ignore[attr-defined]
+            return False
+        raise
+
+
 class Diagnostics:
     """``/diagnostics`` once a second from ``report() -> (level, message, counters)``."""
 

@@ -27,7 +27,7 @@ from insgps_ros.io.timing.pps import PpsSource, open_pps_source
 from insgps_ros.io.timing.time_messages import TimeMessageReader
 from insgps_ros.nav.timing import ClockStatus, Timebase
 from insgps_ros.nodes import convert, qos, topics
-from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, run_node
+from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, publish, run_node
 from insgps_ros.params import timebase as spec
 
 NAME = "timebase"
@@ -109,8 +109,8 @@ class TimebaseApp:
                 counts = dict(self.timebase.counts)
             gps = estimate.gps_ns(edge.local_ns)
             leap = convert.leap_seconds(gps)
-            self.pub_model.publish(convert.clock_model(estimate, status, counts, leap))
-            self.pub_ref.publish(convert.time_reference(gps, system_ns, leap, f"pps:{self.pps.name}"))
+            publish(self.pub_model, convert.clock_model(estimate, status, counts, leap))
+            publish(self.pub_ref, convert.time_reference(gps, system_ns, leap, f"pps:{self.pps.name}"))
 
     def _messages(self) -> None:
         assert self.source is not None
@@ -151,8 +151,9 @@ class TimebaseApp:
                 return  # published at every edge
             estimate = self.timebase.estimate(now)
             counts = dict(self.timebase.counts)
-        self.pub_model.publish(
-            convert.clock_model(estimate, status, counts, convert.leap_seconds(estimate.gps_ns(now)))
+        publish(
+            self.pub_model,
+            convert.clock_model(estimate, status, counts, convert.leap_seconds(estimate.gps_ns(now))),
         )
 
     def _report(self) -> tuple[int, str, dict[str, Any]]:

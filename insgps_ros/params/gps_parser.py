@@ -33,6 +33,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ),
     ParamSpec("read_chunk_bytes", int, "byte", "bytes asked from a source per read", 1),
     ParamSpec("connect_timeout_s", float, "s", "tcp: source connect timeout", 0.01),
+    ParamSpec(
+        "reconnect_delay_s", float, "s", "gps_parser node: wait before reopening a source that failed", 0.01
+    ),
     ParamSpec("ntrip_host", str, "", "NTRIP caster host name or address"),
     ParamSpec("ntrip_port", int, "", "NTRIP caster TCP port", 1, 65535),
     ParamSpec("ntrip_mountpoint", str, "", "mountpoint (stream) name"),
@@ -80,6 +83,7 @@ class GpsParserSettings:
     read_chunk_bytes: int
     connect_timeout_s: float
     ntrip: NtripConfig
+    reconnect_delay_s: float
 
     def port(self, role: str) -> ReceiverPort:
         ports: dict[str, ReceiverPort] = {
@@ -144,6 +148,7 @@ def build(p: Params) -> GpsParserSettings:
         p.integer("read_chunk_bytes"),
         p.number("connect_timeout_s"),
         build_ntrip(p),
+        p.number("reconnect_delay_s"),
     )
 
 

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from insgps_ros.io.timing.clocks import SimWorld
+from insgps_ros.nav.imu.motionpak import MotionPakSimulator
+from insgps_ros.nav.live.drive import SimulatedDrive, build_drive
 from insgps_ros.nav.timing.oscillator import OscillatorSettings, PpsFaults
 from insgps_ros.params.files import config_path
 from insgps_ros.params.spec import Params, ParamSpec, build_nav, load_node
@@ -64,6 +66,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("imu_power_on_before_start_s", float, "s", "MotionPak warm-up before the drive starts", 0.0),
     ParamSpec("epoch_gps_ns", int, "ns", "GPS time of the simulation start (set by insgps run)", 0),
     ParamSpec("start_monotonic_ns", int, "ns", "host CLOCK_MONOTONIC at the start (set by insgps run)", 0),
+    ParamSpec("config_dir", str, "", "the run's config folder (set by insgps run; '': the shipped config)"),
 )
 
 
@@ -80,6 +83,13 @@ class SimulationSettings:
     imu_power_on_before_start_s: float
     epoch_gps_ns: int
     start_monotonic_ns: int
+    config_dir: Path | None
+
+    def config_file(self, name: str) -> Path:
+        """A file of the run's config folder, else the shipped one."""
+        if self.config_dir is not None and (self.config_dir / name).is_file():
+            return self.config_dir / name
+        return config_path(name)
 
     def world(self) -> SimWorld:
         return SimWorld(self.epoch_gps_ns, self.start_monotonic_ns, self.realtime_factor, self.oscillator)
@@ -114,6 +124,7 @@ def build(p: Params) -> SimulationSettings:
         p.number("imu_power_on_before_start_s"),
         p.integer("epoch_gps_ns"),
         p.integer("start_monotonic_ns"),
+        Path(p.text("config_dir")) if p.text("config_dir") else None,
     )
 
 
@@ -122,3 +133,35 @@ def load_simulation(
 ) -> SimulationSettings:
     """The simulated world of ``path`` (default config/simulation.yaml)."""
     return build(load_node(path or config_path(FILE), NODE, SPECS, overrides))
+
+
+def load_drive(sim: SimulationSettings) -> SimulatedDrive:
+    """The run's drive: the base of receiver_sim.yaml, the lever arm of ekf.yaml (the filter's)."""
+    from insgps_ros.params import ekf as ekf_params
+    from insgps_ros.params.receiver_sim import load_sim_receiver_config
+
+    rcfg = load_sim_receiver_config(sim.config_file("receiver_sim.yaml"))
+    ekf = ekf_params.load_ekf_settings(sim.config_file("ekf.yaml"))
+    lat, lon, h = rcfg.base_position_deg_deg_m
+    return build_drive(
+        sim.epoch_gps_ns,
+        lat,
+        lon,
+        h,
+        sim.vehicle_start_offset_enu_m,
+        sim.vehicle_heading_deg,
+        sim.drive_minutes,
+        ekf.filter.lever_arm_b_m,
+    )
+
+
+def load_motionpak(sim: SimulationSettings) -> MotionPakSimulator:
+    """The simulated MotionPak of imu_sim.yaml behind the channels and DAQ of imu_sampler.yaml,
+    powered on ``imu_power_on_before_start_s`` before the drive."""
+    from insgps_ros.params.imu_sampler import load_channels
+    from insgps_ros.params.imu_sim import load_motionpak_model
+
+    channels, daq = load_channels(sim.config_file("imu_sampler.yaml"))
+    model = load_motionpak_model(sim.config_file("imu_sim.yaml"))
+    power_on = sim.epoch_gps_ns - round(sim.imu_power_on_before_start_s * 1e9)
+    return MotionPakSimulator(model, channels, daq, power_on_gps_ns=power_on)

@@ -1,0 +1,154 @@
+"""Node ``imu_sampler``: 640 Hz, seven channels from a DAQ backend, tagged in GPS time (issue 11 item 4).
+
+A reader thread takes blocks from the backend (:mod:`insgps_ros.io.daq`: ``simulated`` or
+``nidaqmx``), the :class:`~insgps_ros.io.daq.tagger.SampleTagger` gives them GPS times from the
+timebase's latest ``ClockModel`` (subscribed; the model is the local clock's, so this node must run
+on the timebase's host), sequence numbers and overrun/unlocked status bits, and each becomes one
+``insgps_msgs/RawImuBlock`` (volts, SENSOR QoS). Diagnostics: blocks, samples, lost samples,
+overruns, restarts, blocks stamped unlocked, blocks waiting for a clock model, the measured rate.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from insgps_ros.io.daq.backend import DaqBackend
+from insgps_ros.io.daq.tagger import SampleTagger
+from insgps_ros.io.errors import DataError
+from insgps_ros.io.timing.clocks import LocalClock, MonotonicClock, SimulatedLocalClock
+from insgps_ros.nav.timing.discipline import ClockEstimate
+from insgps_ros.nodes import convert, qos, topics
+from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, publish, run_node
+from insgps_ros.params import imu_sampler as spec
+
+NAME = "imu_sampler"
+
+
+class SamplerApp:
+    def __init__(self, ctx: NodeContext) -> None:
+        from insgps_msgs.msg import ClockModel, RawImuBlock
+
+        self.ctx = ctx
+        p = ctx.params
+        self.settings = spec.build_sampler(p)
+        s = self.settings
+        self.clock: LocalClock = MonotonicClock()
+        self.backend: DaqBackend
+        if s.backend == "simulated":
+            from insgps_ros.io.daq.simulated import SimulatedDaq, SimulatedDaqSettings
+            from insgps_ros.params.simulation import load_drive, load_motionpak, load_simulation
+
+            sim = load_simulation(Path(s.simulation_file))
+            world = sim.world()
+            sim_clock = SimulatedLocalClock(world)
+            self.clock = sim_clock
+            self.backend = SimulatedDaq(
+                SimulatedDaqSettings(s.rate_hz, s.block_samples, s.buffer_s),
+                world,
+                sim_clock,
+                load_drive(sim).trajectory,
+                load_motionpak(sim),
+            )
+        else:
+            from insgps_ros.io.daq.nidaq import NidaqBackend
+
+            assert s.nidaq is not None
+            self.backend = NidaqBackend(s.nidaq, self.clock)
+        self.tagger = SampleTagger(s.tagger, simulated=self.backend.simulated)
+        self.units = RawImuBlock.UNITS_VOLTS
+        self.lock = threading.Lock()
+        self.estimate: ClockEstimate | None = None
+        self.locked = False
+        self.stop = threading.Event()
+        self.errors: list[str] = []
+        self.rate_window: list[tuple[float, int]] = []
+        self.pub = ctx.node.create_publisher(RawImuBlock, topics.RAW_IMU, qos.SENSOR)
+        ctx.node.create_subscription(ClockModel, topics.CLOCK_MODEL, self._on_clock, qos.EVENTS)
+        self.thread = threading.Thread(target=self._run, name="daq", daemon=True)
+        self.thread.start()
+        self.diagnostics = Diagnostics(ctx, self._report)
+        ctx.log.info(
+            f"DAQ {self.backend.name}, {s.rate_hz:g} Hz, {s.block_samples} samples per block, "
+            f"timing {s.tagger.timing_mode}"
+        )
+
+    def _on_clock(self, msg: Any) -> None:
+        estimate = convert.clock_estimate(msg)
+        with self.lock:
+            self.estimate = estimate
+            self.locked = msg.status == msg.STATUS_LOCKED
+
+    def _run(self) -> None:
+        try:
+            self.tagger.on_segment(self.backend.start())
+        except DataError as err:
+            self._error(f"cannot start the DAQ: {err}")
+            return
+        while not self.stop.is_set():
+            try:
+                block = self.backend.read_block(0.5)
+            except DataError as err:
+                self._error(str(err))
+                if self.stop.wait(1.0):
+                    break
+                continue
+            for seg in self.backend.restarts():
+                self.tagger.on_segment(seg)
+            if block is None:
+                continue
+            with self.lock:
+                estimate, locked = self.estimate, self.locked
+            for tagged in self.tagger.tag(block, estimate, locked):
+                if tagged.lost_samples:
+                    self.ctx.log.warning(
+                        f"{tagged.lost_samples} samples lost before block {tagged.sequence} (DAQ overrun)"
+                    )
+                publish(
+                    self.pub,
+                    convert.raw_imu_block(
+                        tagged,
+                        self.settings.rate_hz,
+                        convert.leap_seconds(tagged.first_gps_ns),
+                        units=self.units,
+                    ),
+                )
+            self.rate_window = [*self.rate_window[-99:], (time.monotonic(), self.tagger.counts["samples"])]
+
+    def _error(self, message: str) -> None:
+        if not self.errors or self.errors[-1] != message:
+            self.ctx.log.error(message)
+        self.errors = [*self.errors[-9:], message]
+
+    def _report(self) -> tuple[int, str, dict[str, Any]]:
+        counts = dict(self.tagger.counts)
+        rate = float("nan")
+        if len(self.rate_window) >= 2:
+            (t0, n0), (t1, n1) = self.rate_window[0], self.rate_window[-1]
+            rate = (n1 - n0) / (t1 - t0) if t1 > t0 else rate
+        values: dict[str, Any] = {"backend": self.backend.name, "rate_hz": f"{rate:.1f}", **counts}
+        if self.errors:
+            values["last_error"] = self.errors[-1]
+        lost = counts.get("lost_samples", 0) + counts.get("dropped_no_clock_samples", 0)
+        level = (
+            Diagnostics.ERROR
+            if self.errors and not counts.get("blocks")
+            else (Diagnostics.WARN if lost or not self.locked else Diagnostics.OK)
+        )
+        return level, f"{counts.get('samples', 0)} samples, {lost} lost, {rate:.1f} Hz", values
+
+    def close(self) -> None:
+        self.stop.set()
+        self.backend.close()
+        self.thread.join(timeout=3.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(NAME, spec.SPECS, SamplerApp, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
