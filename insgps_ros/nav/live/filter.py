@@ -10,9 +10,9 @@ results come from the same code:
 - remote epochs are paired with the master epoch nearest in time within ``max_pair_dt_s`` as soon
   as a master epoch at or after the remote one has arrived, or after ``max_master_wait_s`` of IMU
   data without one (a base-data gap: the epoch is processed single-receiver);
-- an event (GNSS epoch or heading) at time t is processed once the rows reach t + ``hold_s``,
-  so that an epoch's messages arriving in one burst are all in (a heading whose time has already
-  been passed is counted and dropped, never applied out of order);
+- an event (GNSS epoch or heading) at time t is processed once the rows reach t + ``hold_s`` and
+  no remote epoch before t still waits for its master, so that events are applied in time order
+  (one whose time has already been passed is counted and dropped, never applied out of order);
 - initialization waits until ``init_wait_s`` of rows follow the first epoch (levelling needs
   them: §3.4, and the static test looks ahead).
 
@@ -51,6 +51,8 @@ from insgps_ros.nav.strapdown import StrapdownState
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+# reception times differ from the tags by the receiver clock bias (ms steering keeps it below 1 ms)
+_UNPAIRED_MARGIN_NS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -238,6 +240,8 @@ class LiveFilter:
             assert t_next is not None
             if t_next + hold > data_now:
                 break                                    # wait for the rows (and late messages)
+            if self._remote and t_next > self._remote[0].gps_ns - _UNPAIRED_MARGIN_NS:
+                break                                    # a remote epoch still waits for its master
             try:
                 fp._advance_with_virtual(t_next)
                 if take_gnss:

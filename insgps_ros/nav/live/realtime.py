@@ -153,6 +153,7 @@ class RealtimeIns:
         if eng is None:
             return []
         rows = self.rows.rows()
+        eng.set_rows(rows)
         start = eng.state.gps_ns if self._published_ns is None else max(self._published_ns, eng.state.gps_ns)
         out: list[InsOutput] = []
         if self._published_ns is None or eng.state.gps_ns > self._published_ns:
