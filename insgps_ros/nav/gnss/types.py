@@ -14,7 +14,7 @@ from enum import IntEnum
 import numpy as np
 import numpy.typing as npt
 
-from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
+from insgps_ros.nav.gpstime import GPS_MINUS_BDT_S, NS_PER_S, from_week_tow
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -106,7 +106,6 @@ class ObservationEpoch:
 
 
 BDT_MINUS_GPS_WEEKS = 1356          # BDT week 0 began at GPS week 1356 (2006-01-01)
-BDT_BEHIND_GPS_S = 14               # BDT = GPST - 14 s (BDS-SIS-ICD 3.0, 4.2)
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,7 +156,7 @@ class GpsEphemeris:
     def to_gps_ns(self, week: int, tow_s: float) -> int:
         """A (week, seconds of week) of this satellite's time scale as GPS ns."""
         if self.system is GnssSystem.BEIDOU:
-            return from_week_tow(week + BDT_MINUS_GPS_WEEKS, tow_s) + BDT_BEHIND_GPS_S * NS_PER_S
+            return from_week_tow(week + BDT_MINUS_GPS_WEEKS, tow_s) + GPS_MINUS_BDT_S * NS_PER_S
         return from_week_tow(week, tow_s)
 
     @property
