@@ -11,8 +11,12 @@ runs the real parts that do, each as its own OS process, and checks what they pr
    ``insgps ins`` runs compensation and free-inertial e-frame mechanization from the true initial
    state and reports its error growth against the truth.
 
-The GNSS step needs a real broadcast navigation file: ``../shared/data/static_pair/base.nav`` or
-``--nav``; without one it is skipped with a message.
+Each step has an acceptance bound, and the demo passes only if every step ran and met it:
+DGPS within :data:`DGPS_MAX_RMS_H_M` / :data:`DGPS_MAX_RMS_V_M` of the simulated truth (the
+simulated errors give about 0.4 m horizontal), free-inertial error at the end within
+:func:`ins_max_error_m` (seven times the benchmark's RMS growth, benchmarks/results/ins.json).
+The GNSS step needs a real broadcast navigation file (``../shared/data/static_pair/base.nav`` or
+``--nav``); without one it is skipped, and the demo says "INCOMPLETE" and exits 1.
 """
 
 from __future__ import annotations
@@ -31,6 +35,28 @@ NAME = "demo"
 HELP = "run the system on simulated hardware (DDS graph, simulated receivers + DGPS, IMU + INS)"
 log = logging.getLogger("insgps.demo")
 _DEFAULT_NAV = Path(__file__).resolve().parents[3] / "shared" / "data" / "static_pair" / "base.nav"
+DGPS_MAX_RMS_H_M = 2.0
+DGPS_MAX_RMS_V_M = 4.0
+PASSED, FAILED, SKIPPED = "passed", "FAILED", "skipped"
+
+
+def ins_max_error_m(seconds: float) -> float:
+    """Accepted free-inertial horizontal error after ``seconds`` (benchmark RMS ~0.014 t^2 m)."""
+    return 1.0 + 0.1 * seconds * seconds
+
+
+def dgps_problems(horizontal: list[float], vertical: list[float]) -> list[str]:
+    """Why DGPS errors (m) fail the demo's bounds (empty: accepted)."""
+    if not horizontal:
+        return ["no DGPS epoch matched a simulated NAV-PVT epoch"]
+    rms_h = math.sqrt(sum(h * h for h in horizontal) / len(horizontal))
+    rms_v = math.sqrt(sum(v * v for v in vertical) / len(vertical))
+    problems = []
+    if not rms_h <= DGPS_MAX_RMS_H_M:
+        problems.append(f"horizontal RMS {rms_h:.2f} m above {DGPS_MAX_RMS_H_M} m")
+    if not rms_v <= DGPS_MAX_RMS_V_M:
+        problems.append(f"vertical RMS {rms_v:.2f} m above {DGPS_MAX_RMS_V_M} m")
+    return problems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,7 +81,7 @@ def _run_step(cmd: list[str], env: dict[str, str] | None = None) -> subprocess.C
     return result
 
 
-def dds_step(seconds: float) -> bool:
+def dds_step(seconds: float) -> str:
     from insgps_ros.nodes import msgcheck
 
     env = dict(os.environ)
@@ -79,10 +105,10 @@ def dds_step(seconds: float) -> bool:
         state = "intact" if name in intact else "DIFFERENT" if name in received else "NOT RECEIVED"
         log.info("  %-22s %s", name, state)
     log.info("  %d of %d custom messages crossed between processes intact", len(intact), len(expected))
-    return len(intact) == len(expected)
+    return PASSED if len(intact) == len(expected) else FAILED
 
 
-def gnss_step(work: Path, nav: Path, seconds: float) -> bool:
+def gnss_step(work: Path, nav: Path, seconds: float) -> str:
     from insgps_ros.io.receivers.logs import log_records
     from insgps_ros.io.receivers.types import ReceiverFix
     from insgps_ros.io.trajectory.csv import read_trajectory
@@ -90,15 +116,15 @@ def gnss_step(work: Path, nav: Path, seconds: float) -> bool:
 
     if not nav.is_file():
         log.warning("[2/3] GNSS: skipped, no broadcast navigation file at %s (give --nav)", nav)
-        return True
+        return SKIPPED
     log.info("[2/3] GNSS: simulated UBX vehicle + RTCM 3 base receivers -> insgps gnss (DGPS)")
     vehicle, base, sol = work / "vehicle.ubx", work / "base.rtcm3", work / "dgps.csv"
     if _run_step(_insgps("receiver-sim", "--nav", str(nav), "--seconds", str(seconds),
                          "--vehicle-file", str(vehicle), "--base-file", str(base))).returncode:
-        return False
+        return FAILED
     if _run_step(_insgps("gnss", "--remote", str(vehicle), "--master", str(base), "--nav", str(vehicle),
                          "--out", str(sol))).returncode:
-        return False
+        return FAILED
     truth = {r.gps_ns: r for r in log_records(vehicle) if isinstance(r, ReceiverFix)}
     traj = read_trajectory(sol)
     horizontal, vertical = [], []
@@ -112,25 +138,54 @@ def gnss_step(work: Path, nav: Path, seconds: float) -> bool:
         enu = earth.dcm_e_l(fix.lat_rad, fix.lon_rad).T @ (pos - ref)
         horizontal.append(math.hypot(enu[0], enu[1]))
         vertical.append(enu[2])
-    if not horizontal:
-        log.error("  no DGPS epoch matched a simulated NAV-PVT epoch")
-        return False
-    rms_h = math.sqrt(sum(h * h for h in horizontal) / len(horizontal))
-    rms_v = math.sqrt(sum(v * v for v in vertical) / len(vertical))
-    log.info("  DGPS vs the simulated truth over %d epochs: horizontal RMS %.2f m, vertical RMS %.2f m",
-             len(horizontal), rms_h, rms_v)
-    return True
+    problems = dgps_problems(horizontal, vertical)
+    if horizontal:
+        rms_h = math.sqrt(sum(h * h for h in horizontal) / len(horizontal))
+        rms_v = math.sqrt(sum(v * v for v in vertical) / len(vertical))
+        log.info("  DGPS vs the simulated truth over %d epochs: horizontal RMS %.2f m, vertical RMS %.2f m",
+                 len(horizontal), rms_h, rms_v)
+    for problem in problems:
+        log.error("  DGPS: %s", problem)
+    return FAILED if problems else PASSED
 
 
-def ins_step(work: Path, seconds: float) -> bool:
+def ins_step(work: Path, seconds: float) -> str:
     log.info("[3/3] INS: simulated MotionPak volts at 640 Hz -> compensation + free-inertial strapdown")
     imu, truth, sol = work / "imu.csv", work / "truth.csv", work / "ins.csv"
     minutes = max(1.0, math.ceil(seconds / 60.0 + 0.5))
     if _run_step(_insgps("imu-sim", "--scenario", "van", "--minutes", f"{minutes:g}",
                          "--imu", str(imu), "--truth", str(truth))).returncode:
-        return False
-    return _run_step(_insgps("ins", "--imu", str(imu), "--initial", str(truth), "--seconds", f"{seconds:g}",
-                             "--out", str(sol))).returncode == 0
+        return FAILED
+    if _run_step(_insgps("ins", "--imu", str(imu), "--initial", str(truth), "--seconds", f"{seconds:g}",
+                         "--out", str(sol))).returncode:
+        return FAILED
+    error, span = ins_final_error_m(sol, truth)
+    limit = ins_max_error_m(span)
+    log.info("  free-inertial horizontal error after %.1f s: %.2f m (accepted up to %.1f m)",
+             span, error, limit)
+    return PASSED if error <= limit else FAILED
+
+
+def ins_final_error_m(solution: Path, truth: Path) -> tuple[float, float]:
+    """Horizontal error of the last solution row against the truth at that time, and the span (s)."""
+    import numpy as np
+
+    from insgps_ros.io.trajectory.csv import read_trajectory
+    from insgps_ros.nav import earth
+
+    sol, ref = read_trajectory(solution), read_trajectory(truth)
+    t = int(sol.gps_ns[-1])
+    span = (t - int(sol.gps_ns[0])) / 1e9
+    if not ref.gps_ns[0] <= t <= ref.gps_ns[-1]:
+        return math.inf, span
+    tq, tr = float(t - ref.gps_ns[0]), (ref.gps_ns - ref.gps_ns[0]).astype(np.float64)
+    lat = math.radians(float(np.interp(tq, tr, ref.column("lat_deg"))))
+    lon = math.radians(float(np.interp(tq, tr, ref.column("lon_deg"))))
+    p_ref = earth.geodetic_to_ecef(lat, lon, float(np.interp(tq, tr, ref.column("height_m"))))
+    p_sol = earth.geodetic_to_ecef(math.radians(sol.column("lat_deg")[-1]),
+                                   math.radians(sol.column("lon_deg")[-1]), float(sol.column("height_m")[-1]))
+    enu = earth.dcm_e_l(lat, lon).T @ (p_sol - p_ref)
+    return float(math.hypot(enu[0], enu[1])), span
 
 
 def run(args: argparse.Namespace) -> int:
@@ -139,6 +194,12 @@ def run(args: argparse.Namespace) -> int:
         work.mkdir(parents=True, exist_ok=True)
         results = {"dds": dds_step(args.seconds), "gnss": gnss_step(work, args.nav, args.gnss_seconds),
                    "ins": ins_step(work, args.ins_seconds)}
-    failed = [name for name, ok in results.items() if not ok]
-    log.info("demo %s%s", "passed" if not failed else "FAILED: ", ", ".join(failed))
-    return 1 if failed else 0
+    failed = [name for name, state in results.items() if state == FAILED]
+    skipped = [name for name, state in results.items() if state == SKIPPED]
+    if failed:
+        log.error("demo FAILED: %s", ", ".join(failed))
+    elif skipped:
+        log.error("demo INCOMPLETE: %s skipped", ", ".join(skipped))
+    else:
+        log.info("demo passed: every step met its bound")
+    return 1 if failed or skipped else 0

@@ -1,10 +1,16 @@
-"""``insgps demo`` (the README's first command) runs every step and passes, as its own process."""
+"""``insgps demo`` (the README's first command) runs every step and passes, as its own process; it
+fails when a step misses its bound and is incomplete when a step cannot run."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
+
+from insgps_ros.cli import demo
 
 
 def test_demo_runs_all_steps(ros_domain_env: dict[str, str], shared_data: Path, tmp_path: Path) -> None:
@@ -16,7 +22,34 @@ def test_demo_runs_all_steps(ros_domain_env: dict[str, str], shared_data: Path, 
     log = result.stdout + result.stderr
     assert result.returncode == 0, log
     assert "8 of 8 custom messages crossed between processes intact" in log
-    assert "DGPS vs the simulated truth over 10 epochs" in log
-    assert "epochs at 64 Hz" in log and "demo passed" in log
+    rms = re.search(r"DGPS vs the simulated truth over 10 epochs: horizontal RMS ([\d.]+) m, "
+                    r"vertical RMS ([\d.]+) m", log)
+    assert rms is not None, log
+    assert float(rms.group(1)) <= demo.DGPS_MAX_RMS_H_M and float(rms.group(2)) <= demo.DGPS_MAX_RMS_V_M
+    ins = re.search(r"free-inertial horizontal error after ([\d.]+) s: ([\d.]+) m", log)
+    assert ins is not None and float(ins.group(2)) <= demo.ins_max_error_m(float(ins.group(1))), log
+    assert "demo passed: every step met its bound" in log
     for name in ("vehicle.ubx", "base.rtcm3", "dgps.csv", "imu.csv", "truth.csv", "ins.csv"):
         assert (tmp_path / name).stat().st_size > 0, name
+
+
+def test_dgps_bound() -> None:
+    assert demo.dgps_problems([0.3, 0.5], [0.4, -0.2]) == []
+    assert demo.dgps_problems([2.5, 2.5], [0.1, 0.1]) == ["horizontal RMS 2.50 m above 2.0 m"]
+    assert demo.dgps_problems([0.1], [float("nan")]) == ["vertical RMS nan m above 4.0 m"]
+    assert demo.dgps_problems([], []) == ["no DGPS epoch matched a simulated NAV-PVT epoch"]
+
+
+def test_missing_nav_is_incomplete_not_passed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                              caplog: pytest.LogCaptureFixture) -> None:
+    monkeypatch.setattr(demo, "dds_step", lambda seconds: demo.PASSED)
+    monkeypatch.setattr(demo, "ins_step", lambda work, seconds: demo.PASSED)
+    import argparse
+
+    args = argparse.Namespace(seconds=1.0, gnss_seconds=1.0, ins_seconds=1.0, nav=tmp_path / "none.nav",
+                              workdir=tmp_path)
+    assert demo.run(args) == 1
+    assert "demo INCOMPLETE: gnss skipped" in caplog.text and "demo passed" not in caplog.text
+    monkeypatch.setattr(demo, "gnss_step", lambda work, nav, seconds: demo.FAILED)
+    assert demo.run(args) == 1
+    assert "demo FAILED: gnss" in caplog.text

@@ -324,9 +324,85 @@ def test_nmea_without_date_waits_instead_of_guessing(tmp_path: Path) -> None:
     assert to_week_tow(records[0].gps_ns)[1] == pytest.approx(6 * 86400 + 10 * 3600 + 29 * 60 + 29 + 18)
 
 
-def test_every_capture_maps_without_exception(receivers_dir: Path) -> None:
+# Records per capture, by type (golden). Regenerate after a deliberate mapping change with the loop
+# of test_every_capture_maps_to_its_golden_records printing {path: Counter(type names)}; captures
+# with {} hold only messages the project does not map (MON, ESF, HNR, proprietary NMEA, MSM1-3,
+# 1230, 1300-1302 ...), which the decoder counts instead.
+GOLDEN_RECORDS = {
+    "nmea/feyman_nmea.log": {},
+    "nmea/furuno_nmea.log": {},
+    "nmea/kenwood_nmea.log": {},
+    "nmea/locosys_get_nmea.log": {},
+    "nmea/locosys_set_nmea.log": {},
+    "nmea/pygpsdata-BADHDR.log": {'ReceiverFix': 3},
+    "nmea/pygpsdata-badeof.log": {'ReceiverFix': 1},
+    "nmea/pygpsdata-maritime.log": {},
+    "nmea/pygpsdata-mixed.log": {'ReceiverFix': 4},
+    "nmea/pygpsdata-nmea2.log": {'ReceiverFix': 3},
+    "nmea/pygpsdata-nmea4.log": {'AntennaHeading': 1, 'PositionErrorEstimate': 1, 'ReceiverFix': 3},
+    "nmea/pygpsdata-nmea4lc.log": {'ReceiverFix': 1},
+    "nmea/pygpsdata-nmea4sm.log": {'AntennaHeading': 1, 'ReceiverFix': 2},
+    "nmea/pygpsdata-nmeabadck.log": {'ReceiverFix': 1},
+    "nmea/pygpsdata-nmeabadck2.log": {'ReceiverFix': 2},
+    "nmea/pygpsdata-nmeafoo1.log": {'ReceiverFix': 2},
+    "nmea/pygpsdata-nmeafoo2.log": {'ReceiverFix': 1},
+    "nmea/pygpsdata-nmeastartup.log": {},
+    "nmea/pygpsdata-um981.log": {'ReceiverFix': 3},
+    "nmea/pygpsdata-userdefined.log": {},
+    "nmea/pygpsdata_quectel_pair_get.log": {},
+    "nmea/pygpsdata_quectel_pair_poll.log": {},
+    "nmea/pygpsdata_quectel_pair_set.log": {},
+    "nmea/quectel_nmea_command.log": {},
+    "nmea/quectel_nmea_get.log": {},
+    "nmea/quectel_nmea_poll.log": {},
+    "nmea/quectel_nmea_response.log": {},
+    "nmea/septentriox5_nmea.log": {},
+    "nmea/trimble_nmea.log": {},
+    "nmea/unicore_nmea.log": {},
+    "rtcm3/pygpsdata-1230.bin": {},
+    "rtcm3/pygpsdata-1240-1264.log": {},
+    "rtcm3/pygpsdata-BADHDR.log": {},
+    "rtcm3/pygpsdata-MIXED-RTCM3.log": {'ObservationEpoch': 1, 'ReceiverFix': 2, 'StationPosition': 1},
+    "rtcm3/pygpsdata-MIXED-RTCM3BADCRC.log": {'ObservationEpoch': 1, 'ReceiverFix': 2},
+    "rtcm3/pygpsdata-MT1023.log": {},
+    "rtcm3/pygpsdata-NTRIP-1300-1302.log": {},
+    "rtcm3/pygpsdata-NTRIP-4076.log": {},
+    "rtcm3/pygpsdata-NTRIP-USCL00CHL0.log": {'GpsEphemeris': 1, 'ObservationEpoch': 2, 'StationPosition': 2},
+    "rtcm3/pygpsdata-RTCM3.log": {'ObservationEpoch': 2, 'ReceiverFix': 2, 'StationPosition': 1},
+    "rtcm3/pygpsdata-RTCMMSM3.log": {},
+    "rtcm3/testglo.rtcm3": {'GpsEphemeris': 19, 'ObservationEpoch': 186, 'StationPosition': 19},
+    "ubx/mon_span.ubx": {'ReceiverFix': 1, 'TimePulse': 1},
+    "ubx/pygpsdata-ALL.log": {'ReceiverFix': 1, 'TimePulse': 1},
+    "ubx/pygpsdata-BADCK2.log": {'ReceiverFix': 1},
+    "ubx/pygpsdata-BADEOF1.log": {'ReceiverFix': 1},
+    "ubx/pygpsdata-BADHDR.log": {},
+    "ubx/pygpsdata-ESF.log": {},
+    "ubx/pygpsdata-HNR.log": {},
+    "ubx/pygpsdata-MIXED-RTCM3.log": {'ObservationEpoch': 1, 'ReceiverFix': 2, 'StationPosition': 1},
+    "ubx/pygpsdata-MIXED-RTCM3BADCRC.log": {'ObservationEpoch': 1, 'ReceiverFix': 2},
+    "ubx/pygpsdata-MIXED.log": {'ReceiverFix': 39},
+    "ubx/pygpsdata-MIXED2.log": {'PositionErrorEstimate': 1, 'ReceiverFix': 3},
+    "ubx/pygpsdata-MIXED3.log": {'ReceiverFix': 5},
+    "ubx/pygpsdata-MON.log": {},
+    "ubx/pygpsdata-NAV-ZED-X20P.log": {'ReceiverFix': 2},
+    "ubx/pygpsdata-NAV.log": {'ReceiverFix': 1},
+    "ubx/pygpsdata-NAVHPPOS.log": {},
+    "ubx/pygpsdata-NMEA.log": {'ReceiverFix': 1},
+    "ubx/pygpsdata-RXM.log": {},
+    "ubx/pygpsdata-RXMRAWX.log": {'ObservationEpoch': 14},
+    "ubx/pygpsdata-SF-calibration.log": {},
+}
+
+
+def test_every_capture_maps_to_its_golden_records(receivers_dir: Path) -> None:
+    from collections import Counter
+
+    got = {}
     for path in sorted(p for p in receivers_dir.rglob("*") if p.is_file() and p.stat().st_size < 200_000):
-        all_records(path, reference_gps_ns=from_week_tow(2300, 0.0))
+        records, decoder = all_records(path, reference_gps_ns=from_week_tow(2300, 0.0))
+        assert decoder.frames.stats.frames, f"{path}: no intact frame found"
+        got[str(path.relative_to(receivers_dir))] = dict(Counter(type(r).__name__ for r in records))
+    assert got == GOLDEN_RECORDS
 
 
 def test_legacy_and_msm_of_one_epoch_merge_without_duplicates(receivers_dir: Path) -> None:

@@ -32,16 +32,26 @@ def test_crc24q_matches_pyrtcm() -> None:
 
 
 def test_every_capture_decodes(receivers_dir: Path) -> None:
-    """Every file under receivers/ decodes, frames tile the file with the skipped bytes."""
+    """Every file under receivers/ decodes, frames tile the file with the skipped bytes: each frame
+    is the file's bytes at its offset, frames do not overlap, and without bad frames the frames plus
+    the garbage bytes are the whole file."""
     files = sorted(p for p in receivers_dir.rglob("*") if p.is_file())
     assert len(files) > 50
     for path in files:
-        frames, _ = decode_file(path, chunk_bytes=1000, parse=False)
-        framed = sum(len(f.raw) for f in frames)
-        assert framed <= path.stat().st_size, path
+        content = path.read_bytes()
+        frames, dec = decode_file(path, chunk_bytes=1000, parse=False)
         assert frames, f"{path}: no frame decoded"
-        offsets = [f.offset for f in frames]
-        assert offsets == sorted(offsets), path
+        end = 0
+        for f in frames:
+            assert f.offset >= end, (path, f.offset)                       # in order, no overlap
+            assert content[f.offset:f.offset + len(f.raw)] == f.raw, (path, f.offset)
+            end = f.offset + len(f.raw)
+        framed = sum(len(f.raw) for f in frames)
+        bad = {k: v for k, v in dec.stats.bad.items() if not k.endswith("_undecodable") and k != "garbage"}
+        if bad:
+            assert framed + dec.stats.garbage_bytes < len(content), path
+        else:
+            assert framed + dec.stats.garbage_bytes == len(content), path
 
 
 # file -> (intact frames by protocol, bad frames by kind, garbage bytes)

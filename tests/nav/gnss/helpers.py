@@ -43,6 +43,28 @@ def nav_store(s: GnssSettings | None = None) -> tuple[EphemerisStore, KlobucharC
                                                                                nav.klobuchar_beta)
 
 
+def synthetic_store(s: GnssSettings | None = None) -> tuple[EphemerisStore, KlobucharCoefficients]:
+    """A nominal 24-satellite GPS constellation (6 planes of 4, IS-GPS-200 baseline geometry: 55 deg
+    inclination, RAAN every 60 deg) with toe at the simulation start: for the DD and solver maths,
+    which must run without ../shared/data."""
+    from insgps_ros.nav.gnss.types import GpsEphemeris
+    from insgps_ros.nav.gpstime import to_week_tow
+
+    s = s or settings()
+    week, tow = to_week_tow(SIM_START_NS)
+    ephemerides = []
+    for plane in range(6):
+        for slot in range(4):
+            ephemerides.append(GpsEphemeris(
+                prn=1 + plane * 4 + slot, week=week, toe_s=tow, toc_s=tow, sqrt_a_sqrtm=5153.65,
+                eccentricity=0.005, i0_rad=math.radians(55.0), omega0_rad=math.radians(60.0 * plane - 120.0),
+                omega_rad=0.0, m0_rad=math.radians(90.0 * slot + 15.0 * plane), delta_n_radps=0.0,
+                idot_radps=0.0, omega_dot_radps=-8.0e-9, cuc_rad=0.0, cus_rad=0.0, crc_m=0.0, crs_m=0.0,
+                cic_rad=0.0, cis_rad=0.0, af0_s=1e-5 * (plane - slot), af1_sps=1e-12, af2_sps2=0.0,
+                tgd_s=-5e-9, iode=7, iodc=7, transmission_tow_s=tow - 60.0))
+    return EphemerisStore(s.ephemeris, ephemerides), s.solver.klobuchar_default
+
+
 def quiet_simulation(**overrides: Any) -> SimulationConfig:
     """No noise, no multipath; true atmosphere = the solvers' model; ionosphere as broadcast."""
     s = settings()
@@ -79,9 +101,11 @@ def linear_trajectory(origin_e: FloatArray, vel_l: FloatArray, t0_ns: int, offse
     return at
 
 
-def run_sim(cfg: SimulationConfig, n_epochs: int, trajectory=None) -> tuple[SimulationResult, EphemerisStore,  # type: ignore[no-untyped-def]
-                                                                              KlobucharCoefficients]:
-    store, iono = nav_store()
+def run_sim(cfg: SimulationConfig, n_epochs: int, trajectory=None,  # type: ignore[no-untyped-def]
+            synthetic: bool = False) -> tuple[SimulationResult, EphemerisStore, KlobucharCoefficients]:
+    """Simulate with the real broadcast ephemerides of static_pair, or (``synthetic``) with
+    :func:`synthetic_store`, which needs no data folder."""
+    store, iono = synthetic_store() if synthetic else nav_store()
     traj = trajectory or linear_trajectory(MASTER_POS_E, np.array([8.0, -3.0, 0.2]), SIM_START_NS,
                                            np.array([300.0, 400.0, 15.0]))
     return simulate(store, iono, cfg, SIM_START_NS, n_epochs, traj, MASTER_POS_E), store, iono

@@ -1,5 +1,8 @@
 """Double differences (thesis 4.3, 5.3.2): covariance, reference switching, Jacobians, pairing,
-and exactness of the model on noise-free simulated data with millisecond tag differences."""
+and exactness of the model on noise-free simulated data with millisecond tag differences.
+
+The maths run on a synthetic nominal constellation (helpers.synthetic_store), so they need no data
+folder; the real broadcast ephemerides are exercised in test_solutions.py and the io tests."""
 
 from __future__ import annotations
 
@@ -90,7 +93,7 @@ def test_pairing_with_millisecond_tags_and_gaps() -> None:
 
 def _sim_epoch(offset_s: float = 0.005, n: int = 3):  # type: ignore[no-untyped-def]
     cfg = helpers.quiet_simulation(master_tag_offset_s=offset_s)
-    res, store, _iono = helpers.run_sim(cfg, n)
+    res, store, _iono = helpers.run_sim(cfg, n, synthetic=True)
     return res, store
 
 
@@ -137,7 +140,7 @@ def test_any_reference_gives_the_same_dgps_solution() -> None:
     so a reference switch causes no jump (it would with a diagonal covariance)."""
     s = helpers.settings()
     cfg = helpers.white_noise_simulation()
-    res, store, _ = helpers.run_sim(cfg, 1)
+    res, store, _ = helpers.run_sim(cfg, 1, synthetic=True)
     pos = res.truth.remote_pos_e[0]
     dd = form_double_differences(EpochPair(res.remote[0], res.master[0]), store, res.master_pos_e, pos, s.dd)
     first = dgps_position(dd, pos + 20.0, s.solver)
@@ -177,7 +180,7 @@ def test_remote_faster_than_master_pairs_with_older_master_epochs() -> None:
     changes by mm/s at low elevation) and, on real data, satellite clock noise."""
     s = helpers.settings(max_pair_dt_s=0.5)
     cfg = helpers.quiet_simulation(interval_s=0.2, master_tag_offset_s=0.0, iono_scale=0.0)
-    res, store, _ = helpers.run_sim(cfg, 11)
+    res, store, _ = helpers.run_sim(cfg, 11, synthetic=True)
     master = res.master[::5]                   # tags 0, 1, 2 s; remote every 0.2 s
     pairs = list(pair_epochs(res.remote, master, s.dd.max_pair_dt_s))
     assert len(pairs) == 11

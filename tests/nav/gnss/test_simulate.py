@@ -50,10 +50,21 @@ def test_building_mask_and_outage() -> None:
 
 
 def test_wrapped_building_mask() -> None:
-    cfg = helpers.quiet_simulation(building_mask=((math.radians(350), math.radians(10), math.radians(89)),))
-    res, _store, _ = helpers.run_sim(cfg, 1)
+    """A sector through North (270 -> 90 deg) removes exactly the satellites in it."""
+    from insgps_ros.nav.gnss.propagation import path_from_light_time
+
+    cfg = helpers.quiet_simulation(building_mask=((math.radians(270), math.radians(90), math.radians(89)),))
+    res, store, _ = helpers.run_sim(cfg, 1)
     open_sky, _, _ = helpers.run_sim(helpers.quiet_simulation(), 1)
-    assert len(res.remote[0].observations) <= len(open_sky.remote[0].observations)
+    pos = open_sky.truth.remote_pos_e[0]
+    north, south = set(), set()
+    for obs in open_sky.remote[0].observations:
+        eph = store.select(obs.prn, open_sky.remote[0].gps_ns)
+        assert eph is not None
+        _, az = elevation_azimuth(pos, path_from_light_time(eph, open_sky.remote[0].gps_ns, pos).sat_pos_e)
+        (north if az >= math.radians(270) or az <= math.radians(90) else south).add(obs.prn)
+    assert north and south                          # the epoch has satellites on both sides
+    assert {o.prn for o in res.remote[0].observations} == south
 
 
 def test_receiver_clock_steering_keeps_bias_within_half_a_millisecond() -> None:
