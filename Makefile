@@ -35,7 +35,7 @@ demo: setup
 
 check: setup
 	$(VENV)/bin/ruff check insgps_ros tests tools benchmarks
-	$(VENV)/bin/mypy insgps_ros/nav
+	$(VENV)/bin/mypy insgps_ros
 
 test: check
 	$(VENV)/bin/pytest -q

@@ -85,7 +85,7 @@ def _topic(name: str) -> str:
 def _qos() -> Any:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    return QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
+    return QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,  # type: ignore[no-untyped-call]
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -93,16 +93,17 @@ def _spin_until(node: Any, seconds: float, done: Any) -> None:
     """Spin ``node`` until ``done()``, the time is up, Ctrl-C or an external shutdown; then clean up."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.utilities import ok, try_shutdown
 
     end = node.get_clock().now().nanoseconds + int(seconds * 1e9)
     try:
-        while rclpy.ok() and not done() and node.get_clock().now().nanoseconds < end:
+        while ok() and not done() and node.get_clock().now().nanoseconds < end:
             rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # a requested stop: clean up below
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
 
 
 def run_publisher(seconds: float) -> int:

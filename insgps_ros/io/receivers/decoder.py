@@ -98,10 +98,11 @@ class ReceiverDecoder:
                 if v and not k.startswith(("frames_", "bytes_in")) and ".decoded." not in k}
 
 
-def records(source: ByteSource, *, chunk_bytes: int = 65536, decoder: ReceiverDecoder | None = None,
-            **options: Any) -> Iterator[Record]:
-    """Records of a byte source until ``read`` returns ``b""``; pass ``decoder`` to keep its counters."""
-    dec = decoder if decoder is not None else ReceiverDecoder(**options)
+def records(source: ByteSource, *, chunk_bytes: int = 65536,
+            decoder: ReceiverDecoder | None = None) -> Iterator[Record]:
+    """Records of a byte source until ``read`` returns ``b""``; pass ``decoder`` to choose its role,
+    times and limits and to keep its counters (default: a remote receiver's decoder)."""
+    dec = decoder if decoder is not None else ReceiverDecoder()
     while True:
         data = source.read(chunk_bytes)
         if not data:

@@ -81,7 +81,8 @@ def _latest(ephemerides: Sequence[GpsEphemeris], prn: int, gps_ns: int) -> GpsEp
     return min(candidates, key=lambda e: abs(e.toe_gps_ns - gps_ns)) if candidates else None
 
 
-def vehicle_stream(epochs: Sequence[ObservationEpoch], pos_e: Sequence[Any], vel_e: Sequence[Any],
+def vehicle_stream(epochs: Sequence[ObservationEpoch], pos_e: Sequence[FloatArray],
+                   vel_e: Sequence[FloatArray],
                    ephemerides: Sequence[GpsEphemeris], cfg: SimReceiverConfig,
                    heading: HeadingSource | None = None) -> list[Timed]:
     """UBX of the vehicle receiver for the simulated ``epochs`` (true ``pos_e``/``vel_e`` per epoch)."""

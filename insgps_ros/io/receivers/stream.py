@@ -405,12 +405,12 @@ def parse_frame(frame: Frame) -> Any:
 
 
 def iter_frames(source: ByteSource, *, chunk_bytes: int = 4096, decoder: FrameDecoder | None = None,
-                **options: Any) -> Iterator[Frame]:
+                parse: bool = True) -> Iterator[Frame]:
     """Intact frames of a byte source until ``read`` returns ``b""`` (end of file / closed socket).
 
-    Pass ``decoder`` to keep its :attr:`FrameDecoder.stats` afterwards.
+    Pass ``decoder`` to keep its :attr:`FrameDecoder.stats` afterwards (``parse`` is then its own).
     """
-    dec = decoder if decoder is not None else FrameDecoder(**options)
+    dec = decoder if decoder is not None else FrameDecoder(parse=parse)
     while True:
         data = source.read(chunk_bytes)
         if not data:

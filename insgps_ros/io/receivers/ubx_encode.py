@@ -20,7 +20,7 @@ from pyubx2 import GET, UBXMessage
 from insgps_ros.io.receivers import gps_lnav
 from insgps_ros.io.receivers.ubx import CP_STD_UNIT_CYCLES, DO_STD_UNIT_HZ, PR_STD_UNIT_M, RINEX_TO_UBX
 from insgps_ros.nav import earth
-from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gnss.types import FloatArray, GnssSystem, GpsEphemeris, ObservationEpoch
 from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS, GPS_EPOCH_UNIX_S, NS_PER_S, to_week_tow
 
 LOCKTIME_MAX_MS = 64_500
@@ -92,7 +92,8 @@ class LnavTransmitter:
         return out
 
 
-def nav_pvt(gps_ns: int, pos_e: Sequence[float], vel_e: Sequence[float], num_sv: int,
+def nav_pvt(gps_ns: int, pos_e: Sequence[float] | FloatArray, vel_e: Sequence[float] | FloatArray,
+            num_sv: int,
             h_acc_m: float = 0.0, v_acc_m: float = 0.0, s_acc_mps: float = 0.0, pdop: float = 0.0,
             leap_seconds: int = DEFAULT_LEAP_SECONDS) -> bytes:
     """A 3-D fix at ``pos_e`` (ECEF m) moving with ``vel_e`` (m/s); hMSL = height (no geoid model)."""
