@@ -26,6 +26,8 @@ ALLOWED = {
     "insgps_ros.io.receivers.stream.Frame.__init__",
     # a pyserial port (pyserial ships no types)
     "insgps_ros.io.timing.dcd.DcdPps.__init__",
+    # a message of a bag: rosbags builds its dataclasses at run time from the bag's definitions
+    "insgps_ros.io.bags.reader.Bag.deserialize",
 }
 ANY = re.compile(r"\bAny\b")
 
