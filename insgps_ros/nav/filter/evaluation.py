@@ -14,7 +14,7 @@ bound (the part that matters for a user: errors not larger than claimed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -149,6 +149,9 @@ class Consistency:
     band: tuple[float, float]
     dof: int
     share_in_band_by_block: dict[str, float]
+    # per epoch, for plots (insgps report)
+    gps_ns: IntArray = field(default_factory=lambda: np.zeros(0, np.int64))
+    values: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 def nees(sol: Solution, err: Errors, interval_ns: int = NS_PER_S) -> Consistency:
@@ -174,6 +177,8 @@ def nees(sol: Solution, err: Errors, interval_ns: int = NS_PER_S) -> Consistency
         (lo, hi),
         9,
         blocks,
+        err.gps_ns[on],
+        values,
     )
 
 
