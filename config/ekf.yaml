@@ -27,11 +27,12 @@ ekf:
     initial_clock_drift_sigma_mps: 100.0
     # measurements
     lever_arm_m: [0.0, 0.0, 0.0]             # GPS antenna from the IMU, body x right, y forward, z up
-    dd_pseudorange_sigma_scale: 1.0          # times the DD covariance of config/gnss.yaml
+    dd_pseudorange_sigma_scale: 6.0          # times the DD covariance sigmas of config/gnss.yaml (correlated multipath)
     dd_range_rate_sigma_scale: 1.0
     pseudorange_sigma_m: 3.0                 # undifferenced: broadcast orbit/clock/atmosphere left
     range_rate_sigma_mps: 0.05
     heading_sigma_floor_deg: 0.05            # dual antenna
+    heading_merge_s: 0.02                    # a heading this close to a GPS epoch is applied at it (rate-corrected)
     position_sigma_floor_m: 0.02             # loosely coupled receiver fixes
     velocity_sigma_floor_mps: 0.01
     # eq. 5.20 innovation gate per measurement type, sigmas
@@ -42,6 +43,7 @@ ekf:
     gate_heading_sigma: 3.0
     gate_position_sigma: 3.0
     gate_velocity_sigma: 3.0
+    gate_max_rejected_satellites: 2          # more bad satellites than this in one epoch: the state is suspect
     max_propagation_interval_s: 1.0          # covariance stored at least this often (smoother)
     rejected_epochs_before_reset: 5          # all rows rejected this often in a row: reset from GNSS
     # moving-base heading alignment: Gaussian-sum bank of heading hypotheses (yaw_gsf.py)
@@ -54,7 +56,10 @@ ekf:
     gsf_tilt_sigma_deg: 0.5
     gsf_min_speed_mps: 2.0
     # post-mission
-    second_pass: true                        # re-run from the start once the heading is aligned
+    second_pass: true                        # re-run from the start once the heading is aligned ...
+    splice_min_s: 60.0                       # ... and join the first pass where both agree: no earlier than
+    splice_epochs: 10                        # this after the alignment, for this many epochs in a row,
+    splice_max_mahalanobis: 0.5              # within this 9-state Mahalanobis distance
     smoother: true                           # Rauch-Tung-Striebel over the whole run
     # Initial alignment (§3.4, insgps_ros/nav/alignment.py)
     static_window_s: 1.0              # window of the static detector, s

@@ -65,6 +65,7 @@ FILTER_SPECS: tuple[ParamSpec, ...] = (
     _f("pseudorange_sigma_m", "m", "undifferenced pseudorange sigma", 0.01, 1000.0),
     _f("range_rate_sigma_mps", "m/s", "undifferenced range-rate sigma", 1e-4, 100.0),
     _f("heading_sigma_floor_deg", "deg", "smallest dual-antenna heading sigma used", 0.0, 90.0),
+    _f("heading_merge_s", "s", "a heading this close to a GPS epoch joins it, rate-corrected", 0.0, 0.5),
     _f("position_sigma_floor_m", "m", "loosely coupled position sigma floor", 0.0, 1000.0),
     _f("velocity_sigma_floor_mps", "m/s", "loosely coupled velocity sigma floor", 0.0, 100.0),
     *(
@@ -78,6 +79,14 @@ FILTER_SPECS: tuple[ParamSpec, ...] = (
             "position",
             "velocity",
         )
+    ),
+    ParamSpec(
+        "gate_max_rejected_satellites",
+        int,
+        "",
+        "satellites the gate may reject per epoch and type before it rejects the epoch",
+        0,
+        100,
     ),
     _f("max_propagation_interval_s", "s", "store the covariance at least this often", 0.05, 60.0),
     ParamSpec(
@@ -103,6 +112,9 @@ FILTER_SPECS: tuple[ParamSpec, ...] = (
     _f("gsf_tilt_sigma_deg", "deg", "tilt error assumed by the GSF", 0.0, 90.0),
     _f("gsf_min_speed_mps", "m/s", "GSF / GPS-track heading only above this speed", 0.0, 1000.0),
     ParamSpec("second_pass", bool, "", "post-mission: rerun from the start once aligned"),
+    _f("splice_min_s", "s", "second pass: join the first pass this long after alignment", 0.0, 1e5),
+    ParamSpec("splice_epochs", int, "", "second pass: epochs in a row the two passes must agree", 1, 100000),
+    _f("splice_max_mahalanobis", "", "second pass: agreement = 9-state Mahalanobis distance below", 0.0, 1e3),
     ParamSpec("smoother", bool, "", "post-mission: Rauch-Tung-Striebel smoother"),
 )
 
@@ -158,6 +170,7 @@ def build_filter(p: Params) -> EkfSettings:
             pseudorange_sigma_m=p.number("pseudorange_sigma_m"),
             range_rate_sigma_mps=p.number("range_rate_sigma_mps"),
             heading_sigma_floor_rad=p.number("heading_sigma_floor_deg") * D2R,
+            heading_merge_s=p.number("heading_merge_s"),
             position_sigma_floor_m=p.number("position_sigma_floor_m"),
             velocity_sigma_floor_mps=p.number("velocity_sigma_floor_mps"),
             gate_dd_pseudorange=p.number("gate_dd_pseudorange_sigma"),
@@ -167,6 +180,7 @@ def build_filter(p: Params) -> EkfSettings:
             gate_heading=p.number("gate_heading_sigma"),
             gate_position=p.number("gate_position_sigma"),
             gate_velocity=p.number("gate_velocity_sigma"),
+            gate_max_rejected=p.integer("gate_max_rejected_satellites"),
             max_propagation_interval_s=p.number("max_propagation_interval_s"),
             rejected_epochs_before_reset=p.integer("rejected_epochs_before_reset"),
             gsf_models=p.integer("gsf_models"),
@@ -176,6 +190,9 @@ def build_filter(p: Params) -> EkfSettings:
             gsf_velocity_sigma_floor_mps=p.number("gsf_velocity_sigma_floor_mps"),
             gsf_tilt_sigma_rad=p.number("gsf_tilt_sigma_deg") * D2R,
             gsf_min_speed_mps=p.number("gsf_min_speed_mps"),
+            splice_min_s=p.number("splice_min_s"),
+            splice_epochs=p.integer("splice_epochs"),
+            splice_max_mahalanobis=p.number("splice_max_mahalanobis"),
         ),
     )
     return EkfSettings(

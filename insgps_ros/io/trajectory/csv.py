@@ -22,12 +22,13 @@ import numpy.typing as npt
 from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
 from insgps_ros.io.trajectory.rows import (
+    CHUNK_ROWS,
     COLUMNS,
     OUTPUT_COLUMNS,
     VALUE_COLUMNS,
     RowSource,
     TrajectoryRows,
-    format_rows,
+    format_bytes,
 )
 from insgps_ros.nav.gpstime import from_week_tow
 
@@ -66,10 +67,11 @@ class TrajectoryWriter:
         out.write(",".join(OUTPUT_COLUMNS if output else COLUMNS) + "\n")
 
     def write(self, rows: RowSource) -> None:
-        lines = format_rows(rows, self._output)
-        if lines:
-            self._out.write("\n".join(lines) + "\n")
-            self.rows += len(lines)
+        n = len(rows.gps_ns)
+        for start in range(0, n, CHUNK_ROWS):
+            part = slice(start, min(start + CHUNK_ROWS, n))
+            self._out.write(format_bytes(rows, self._output, part).decode())
+        self.rows += n
 
 
 @contextlib.contextmanager

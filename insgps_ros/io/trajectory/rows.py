@@ -13,8 +13,9 @@ row, the sigmas of free-inertial navigation) is an empty cell.
 
 :class:`TrajectoryRows` holds rows as arrays in SI units and radians (the fields
 :class:`insgps_ros.nav.filter.output.Solution` has too, so that passes as it is);
-:func:`format_rows` turns them into CSV lines with one C-level ``%`` per row (0.5 s per 115 200
-rows, where a per-cell writer took 2.9 s).
+:func:`format_rows` / :func:`format_bytes` turn them into CSV lines with compiled fixed-point
+formatting (:mod:`insgps_ros.io.fixed_format`: 0.05 s per 115 200 rows, where one ``%`` per row
+took 0.5 s and a per-cell writer 2.9 s); writers format in chunks of ``CHUNK_ROWS``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from insgps_ros.io.fixed_format import format_table
 from insgps_ros.nav.gpstime import NS_PER_S, NS_PER_WEEK
 
 FloatArray = npt.NDArray[np.float64]
@@ -39,8 +41,6 @@ SD_COLUMNS = ("sd_north_m", "sd_east_m", "sd_up_m", "sd_vel_e_mps", "sd_vel_n_mp
               "sd_roll_deg", "sd_pitch_deg", "sd_heading_deg")
 OUTPUT_COLUMNS = (*COLUMNS, "solution", "num_sats", *SD_COLUMNS)
 
-_REFERENCE_FMT = "%d,%.7f,%.9f,%.9f,%.4f,%.4f,%.4f,%.4f,%.5f,%.5f,%.5f"
-_OUTPUT_FMT = _REFERENCE_FMT + ",%s,%d,%.4f,%.4f,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f"
 
 
 class RowSource(Protocol):
@@ -113,26 +113,40 @@ class TrajectoryRows:
         return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in names})
 
 
-def format_rows(rows: RowSource, output: bool = True) -> list[str]:
-    """CSV lines (without line ends) of the output layout, or of the reference layout."""
+_REFERENCE_DECIMALS = (0, 7, 9, 9, 4, 4, 4, 4, 5, 5, 5)
+# the numeric columns after "solution": num_sats, then the sigmas
+_OUTPUT_DECIMALS = (*_REFERENCE_DECIMALS, 0, 4, 4, 4, 5, 5, 5, 5, 5, 5)
+CHUNK_ROWS = 20_000
+
+
+def _numeric(rows: RowSource, output: bool, part: slice) -> FloatArray:
     deg = 180.0 / math.pi
-    gps_ns = np.asarray(rows.gps_ns, dtype=np.int64)
+    gps_ns = np.asarray(rows.gps_ns[part], dtype=np.int64)
     week = gps_ns // NS_PER_WEEK
     tow = (gps_ns - week * NS_PER_WEEK) / NS_PER_S
-    heading = np.mod(rows.heading_rad * deg, 360.0)
+    heading = np.mod(rows.heading_rad[part] * deg, 360.0)
     heading = np.where(heading >= 360.0 - 5e-6, 0.0, heading)    # would print as 360.00000
-    cols: list[list[object]] = [
-        week.tolist(), tow.tolist(), (rows.lat_rad * deg).tolist(), (rows.lon_rad * deg).tolist(),
-        rows.height_m.tolist(), *(rows.vel_enu[:, i].tolist() for i in range(3)),
-        (rows.roll_rad * deg).tolist(), (rows.pitch_rad * deg).tolist(), heading.tolist(),
-    ]
-    fmt = _REFERENCE_FMT
+    cols = [week, tow, rows.lat_rad[part] * deg, rows.lon_rad[part] * deg, rows.height_m[part],
+            rows.vel_enu[part], rows.roll_rad[part] * deg, rows.pitch_rad[part] * deg, heading]
     if output:
-        fmt = _OUTPUT_FMT
-        sd_enu = rows.sd_enu_m
-        cols += [rows.mode.tolist(), rows.num_sats.tolist(),
-                 sd_enu[:, 1].tolist(), sd_enu[:, 0].tolist(), sd_enu[:, 2].tolist(),
-                 *(rows.sd_vel_enu[:, i].tolist() for i in range(3)),
-                 *((rows.sd_att_rad[:, i] * deg).tolist() for i in range(3))]
-    # "%f" prints NaN as "nan": an unknown value is an empty cell
-    return [(fmt % r).replace("nan", "") for r in zip(*cols, strict=True)]
+        sd_enu = rows.sd_enu_m[part]
+        cols += [rows.num_sats[part], sd_enu[:, 1], sd_enu[:, 0], sd_enu[:, 2], rows.sd_vel_enu[part],
+                 rows.sd_att_rad[part] * deg]
+    return np.column_stack(cols)
+
+
+def format_bytes(rows: RowSource, output: bool = True, part: slice | None = None) -> bytes:
+    """The CSV lines (with line ends) of ``part`` of the rows, as bytes (compiled fixed-point,
+    :mod:`insgps_ros.io.fixed_format`; NaN, an unknown value, is an empty cell)."""
+    part = slice(0, len(rows.gps_ns)) if part is None else part
+    values = _numeric(rows, output, part)
+    if not output:
+        return format_table(values, _REFERENCE_DECIMALS)
+    labels, codes = np.unique(np.asarray(rows.mode[part]), return_inverse=True)
+    return format_table(values, _OUTPUT_DECIMALS, 10, [str(x) for x in labels], codes.astype(np.int64))
+
+
+def format_rows(rows: RowSource, output: bool = True) -> list[str]:
+    """CSV lines (without line ends) of the output layout, or of the reference layout."""
+    text = format_bytes(rows, output).decode()
+    return text.splitlines()

@@ -61,6 +61,7 @@ class FilterConfig:
     pseudorange_sigma_m: float = 3.0  # undifferenced (broadcast orbit/clock/iono left)
     range_rate_sigma_mps: float = 0.05
     heading_sigma_floor_rad: float = 0.05 * _D2R
+    heading_merge_s: float = 0.02                        # a heading this close to a GPS epoch joins it
     position_sigma_floor_m: float = 0.02  # loosely coupled receiver fixes
     velocity_sigma_floor_mps: float = 0.01
     gate_dd_pseudorange: float = 3.0  # eq. 5.20, in sigmas, per type
@@ -70,10 +71,16 @@ class FilterConfig:
     gate_heading: float = 3.0
     gate_position: float = 3.0
     gate_velocity: float = 3.0
+    gate_max_rejected: int = 2                           # satellites (rows) per epoch and type
     # epochs without a measurement still store the covariance at least this often (smoother)
     max_propagation_interval_s: float = 1.0
     # all rows rejected at this many consecutive epochs: position/velocity reset from GNSS
     rejected_epochs_before_reset: int = 5
+    # post-mission second pass: joins the first pass once both agree, at least splice_min_s after
+    # the alignment, for splice_epochs epochs in a row, within this Mahalanobis distance (9 states)
+    splice_min_s: float = 60.0
+    splice_epochs: int = 10
+    splice_max_mahalanobis: float = 0.5
     # moving-base heading alignment (yaw_gsf.py)
     gsf_models: int = 8
     gsf_converged_sigma_rad: float = 3.0 * _D2R

@@ -228,18 +228,28 @@ class InsEngine:
 
     def update(self, m: kalman.MeasurementSet) -> kalman.UpdateResult:
         """Gate (eq. 5.20) and update with one measurement set at the nominal's time; feed back."""
+        return self.update_many([m])[0]
+
+    def update_many(self, sets: list[kalman.MeasurementSet]) -> list[kalman.UpdateResult]:
+        """Gate each set with its type's gate, one joint update of what passed, then feed back."""
         if self.cov_gps_ns != self.state.gps_ns:
             self.propagate_covariance()
-        dx, p_new, res = kalman.update(self.p, m, self.config.gate(m.kind))
+        cfg = self.config
+        dx, p_new, results = kalman.update_many(
+            self.p, [(m, cfg.gate(m.kind)) for m in sets], cfg.gate_max_rejected
+        )
         c = self.counters
-        c.offered_rows[m.kind] = c.offered_rows.get(m.kind, 0) + res.offered_rows
-        c.rejected_rows[m.kind] = c.rejected_rows.get(m.kind, 0) + len(res.rejected_rows)
-        c.rejected_sources[m.kind] = c.rejected_sources.get(m.kind, 0) + len(res.rejected_sources)
-        if res.accepted_rows:
-            c.updates[m.kind] = c.updates.get(m.kind, 0) + 1
+        for res in results:
+            k = res.kind
+            c.offered_rows[k] = c.offered_rows.get(k, 0) + res.offered_rows
+            c.rejected_rows[k] = c.rejected_rows.get(k, 0) + len(res.rejected_rows)
+            c.rejected_sources[k] = c.rejected_sources.get(k, 0) + len(res.rejected_sources)
+            if res.accepted_rows:
+                c.updates[k] = c.updates.get(k, 0) + 1
+        if any(r.accepted_rows for r in results):
             self.p = p_new
             self.feed_back(dx)
-        return res
+        return results
 
     def feed_back(self, dx: FloatArray) -> None:
         """Remove estimated errors from the nominal and the sensor inputs; the error state is reset."""

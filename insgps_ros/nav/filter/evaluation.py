@@ -157,10 +157,14 @@ class Consistency:
 def nees(sol: Solution, err: Errors, interval_ns: int = NS_PER_S) -> Consistency:
     """NEES of the 9 navigation states at whole multiples of ``interval_ns`` (module docstring)."""
     on = np.flatnonzero(err.gps_ns % interval_ns == 0)
+    where = np.searchsorted(sol.p_nav_rows, err.rows[on])
+    last = len(sol.p_nav_rows) - 1
+    ok = (where <= last) & (sol.p_nav_rows[np.minimum(where, last)] == err.rows[on])
+    on, where = on[ok], where[ok]
     if len(on) == 0:
         raise NavError("NEES: no epochs on the evaluation interval")
     eps = err.eps_e[on]
-    p = sol.p_nav[err.rows[on]]
+    p = sol.p_nav[where]
     values = np.einsum("ni,ni->n", eps, np.linalg.solve(p, eps[:, :, None])[:, :, 0])
     lo, hi = float(stats.chi2.ppf(0.025, 9)), float(stats.chi2.ppf(0.975, 9))
     blocks = {}

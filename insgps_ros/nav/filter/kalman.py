@@ -5,14 +5,20 @@ design matrix H (dz/d error state), the full measurement covariance R and, for m
 share error sources (double differences share the reference satellite), a fault matrix: column s
 is the effect on the rows of a unit blunder of source s (satellite s). Gate, per measurement type:
 
-1. eq. 5.20 on every row: |z_i| <= k sqrt(S_ii), S = H P H^T + R, k the type's gate (sigmas);
+1. eq. 5.20 on every row: |z_i| <= k sqrt(S_ii), S = H P H^T + R, k the type's gate (sigmas).
+   When R is inflated for time-correlated errors (the DD pseudoranges: the update must not average
+   correlated multipath as if it were white), the gate uses the epoch's own noise instead
+   (``r_gate``): the inflation is about what many epochs together are worth, not about how far
+   one epoch may spread, and an inflated gate would let 20 m reflections through;
 2. when a row fails, the blunder is attributed to one source with Baarda's w-test,
    w_s = f_s^T S^-1 z / sqrt(f_s^T S^-1 f_s), the largest |w_s| wins; that source is removed by
    projecting the rows onto the complement of f_s (for a satellite: its DD row is dropped; for
    the reference satellite: the set is re-referenced to another satellite, the other
    satellites' rows are kept), and the test is repeated. A 50 m blunder on the reference therefore
    costs one satellite, not the epoch. Rows without a fault matrix are dropped one at a time
-   (largest normalized innovation first).
+   (largest normalized innovation first). At most ``max_rejected`` sources go per epoch; when more
+   would have to, the state rather than the satellites is suspect and the whole set is rejected
+   (counted; repeated whole rejections make the caller reset from GNSS).
 
 The update is then one batch over the accepted rows with their full covariance (Joseph form,
 P = (I - K H) P (I - K H)^T + K R K^T, symmetrized). Innovations, their covariance, the normalized
@@ -26,7 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-import scipy.linalg
 
 from insgps_ros.nav.errors import NavError
 
@@ -46,6 +51,7 @@ class MeasurementSet:
     labels: tuple[str, ...]
     faults: FloatArray | None = None  # (rows, sources)
     sources: tuple[str, ...] = ()
+    r_gate: FloatArray | None = None  # the epoch's own noise for the gate when R is inflated
 
     def __post_init__(self) -> None:
         n = len(self.z)
@@ -76,6 +82,7 @@ class MeasurementSet:
             labels,
             faults,
             tuple(self.sources[i] for i in keep_sources),
+            None if self.r_gate is None else t @ self.r_gate @ t.T,
         )
 
 
@@ -100,8 +107,9 @@ class UpdateResult:
         return len(self.z)
 
 
-def innovation_covariance(p: FloatArray, m: MeasurementSet) -> FloatArray:
-    s: FloatArray = m.h @ p @ m.h.T + m.r
+def innovation_covariance(p: FloatArray, m: MeasurementSet, for_gate: bool = False) -> FloatArray:
+    r = m.r_gate if for_gate and m.r_gate is not None else m.r
+    s: FloatArray = m.h @ p @ m.h.T + r
     return 0.5 * (s + s.T)
 
 
@@ -135,7 +143,7 @@ def _without_source(m: MeasurementSet, s: int) -> MeasurementSet | None:
 
 
 def gate(
-    p: FloatArray, m: MeasurementSet, k_sigma: float
+    p: FloatArray, m: MeasurementSet, k_sigma: float, max_rejected: int = 1000
 ) -> tuple[MeasurementSet | None, list[str], list[str]]:
     """Eq. 5.20 with blunder attribution (module docstring).
 
@@ -145,7 +153,9 @@ def gate(
     rejected_rows: list[str] = []
     cur: MeasurementSet | None = m
     while cur is not None and len(cur):
-        s = innovation_covariance(p, cur)
+        if len(rejected_sources) + len(rejected_rows if cur.faults is None else []) > max_rejected:
+            return None, rejected_sources, [*rejected_rows, *cur.labels]
+        s = innovation_covariance(p, cur, for_gate=True)
         norm = cur.z / np.sqrt(np.diag(s))
         fails = np.abs(norm) > k_sigma
         if not np.any(fails):
@@ -178,20 +188,22 @@ def gate(
 def joseph_update(p: FloatArray, m: MeasurementSet) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(dx, P+, S) of the update from a zero prior error state (closed-loop filter)."""
     s = innovation_covariance(p, m)
+    ph = m.h @ p
     try:
-        cho = scipy.linalg.cho_factor(s)
+        k = np.linalg.solve(s, ph).T
     except np.linalg.LinAlgError as err:
-        raise NavError(f"{m.kind} at GPS ns {m.gps_ns}: innovation covariance not positive definite") from err
-    k = scipy.linalg.cho_solve(cho, m.h @ p).T
+        raise NavError(f"{m.kind} at GPS ns {m.gps_ns}: innovation covariance singular") from err
     dx = k @ m.z
     i_kh = np.eye(p.shape[0]) - k @ m.h
     p_new = i_kh @ p @ i_kh.T + k @ m.r @ k.T
     return dx, 0.5 * (p_new + p_new.T), s
 
 
-def update(p: FloatArray, m: MeasurementSet, k_sigma: float) -> tuple[FloatArray, FloatArray, UpdateResult]:
+def update(
+    p: FloatArray, m: MeasurementSet, k_sigma: float, max_rejected: int = 1000
+) -> tuple[FloatArray, FloatArray, UpdateResult]:
     """Gate then update. Returns (dx, P+, result); dx is zero and P unchanged when nothing passed."""
-    accepted, bad_sources, bad_rows = gate(p, m, k_sigma)
+    accepted, bad_sources, bad_rows = gate(p, m, k_sigma, max_rejected)
     if accepted is None or len(accepted) == 0:
         res = UpdateResult(
             m.kind,
@@ -213,3 +225,71 @@ def update(p: FloatArray, m: MeasurementSet, k_sigma: float) -> tuple[FloatArray
         m.kind, m.gps_ns, accepted.labels, accepted.z, s, norm, nis, bad_sources, bad_rows, len(m), dx
     )
     return dx, p_new, res
+
+
+def update_many(
+    p: FloatArray, sets: list[tuple[MeasurementSet, float]], max_rejected: int = 1000
+) -> tuple[FloatArray, FloatArray, list[UpdateResult]]:
+    """Several measurement types of one epoch: each gated on its own (with its own gate, sigmas),
+    then one joint Joseph update of everything accepted (their errors are independent, so R is
+    block diagonal). Same result as updating one type after the other at the same nominal."""
+    accepted: list[MeasurementSet] = []
+    info: list[tuple[MeasurementSet, MeasurementSet | None, list[str], list[str]]] = []
+    for m, k_sigma in sets:
+        acc, bad_sources, bad_rows = gate(p, m, k_sigma, max_rejected)
+        info.append((m, acc if acc is not None and len(acc) else None, bad_sources, bad_rows))
+        if acc is not None and len(acc):
+            accepted.append(acc)
+    results: list[UpdateResult] = []
+    if not accepted:
+        for m, _, bs, br in info:
+            results.append(
+                UpdateResult(
+                    m.kind, m.gps_ns, (), np.empty(0), np.empty((0, 0)), np.empty(0), math.nan, bs, br, len(m)
+                )
+            )
+        return np.zeros(p.shape[0]), p, results
+    n = [len(a) for a in accepted]
+    r = np.zeros((sum(n), sum(n)))
+    i = 0
+    for a in accepted:
+        r[i : i + len(a), i : i + len(a)] = a.r
+        i += len(a)
+    joint = MeasurementSet(
+        "joint",
+        accepted[0].gps_ns,
+        np.concatenate([a.z for a in accepted]),
+        np.vstack([a.h for a in accepted]),
+        r,
+        tuple(lb for a in accepted for lb in a.labels),
+    )
+    dx, p_new, s = joseph_update(p, joint)
+    i = 0
+    for m, acc, bs, br in info:
+        if acc is None:
+            results.append(
+                UpdateResult(
+                    m.kind, m.gps_ns, (), np.empty(0), np.empty((0, 0)), np.empty(0), math.nan, bs, br, len(m)
+                )
+            )
+            continue
+        blk = slice(i, i + len(acc))
+        s_i = s[blk, blk]
+        i += len(acc)
+        nis = float(acc.z @ np.linalg.solve(s_i, acc.z))
+        results.append(
+            UpdateResult(
+                m.kind,
+                m.gps_ns,
+                acc.labels,
+                acc.z,
+                s_i,
+                acc.z / np.sqrt(np.diag(s_i)),
+                nis,
+                bs,
+                br,
+                len(m),
+                dx,
+            )
+        )
+    return dx, p_new, results

@@ -17,9 +17,15 @@ free). With C_hat = (I + [psi x]) C, the antenna errors are
 
 DD pseudorange and Doppler (eqs. 5.18, 5.19) use the predictions and Jacobians of
 :class:`insgps_ros.nav.gnss.double_difference.DoubleDifferenceEpoch` at the antenna and its full
-covariance (the DDs share the reference satellite's single difference), scaled by the config's
-``dd_*_sigma_scale``. Rows are labelled "Gjj-Grr"; the fault matrix has one column per satellite
-(the reference's column is -1 in every row) for the gate's blunder attribution.
+covariance (the DDs share the reference satellite's single difference). The update uses that
+covariance with its sigmas times ``dd_*_sigma_scale``: code multipath is correlated over tens of
+seconds, and a filter that averages 1 Hz epochs as if their errors were white claims a position
+sigma several times too small (for a first-order Gauss-Markov error of correlation time tau sampled
+every dt, the long-run average is worth one white sample of sigma sqrt(2 tau / dt), 11 sigma for
+60 s at 1 Hz; 6 is where the van #1 simulation's NEES becomes consistent, the white part of the
+error keeping it below 11). The gate keeps the unscaled covariance (:mod:`.kalman`). Rows are
+labelled "Gjj-Grr"; the fault matrix has one column per satellite (the reference's column is -1
+in every row) for the gate's blunder attribution.
 
 Dual-antenna heading (eq. 7.5). The heading is the azimuth of the body forward axis y_b,
 h = atan2(y_E, y_N) with y^l = C_b^l [0, 1, 0]^T (clockwise from North; = -psi of eq. 3.3).
@@ -124,6 +130,7 @@ def dd_pseudorange(
         labels,
         faults,
         sources,
+        pr.cov,
     )
 
 
@@ -147,6 +154,7 @@ def dd_range_rate(
         labels,
         faults,
         sources,
+        rr.cov,
     )
 
 
@@ -161,6 +169,16 @@ def heading_of(state: StrapdownState) -> tuple[float, FloatArray]:
     dy = -skew(y)  # d y / d psi_l
     dh_dpsi_l = (y[1] * dy[0] - y[0] * dy[1]) / horiz2
     return math.atan2(y[0], y[1]) % (2.0 * math.pi), dh_dpsi_l @ c_e_l.T
+
+
+def heading_rate(state: StrapdownState, omega_ib_b: FloatArray) -> float:
+    """d heading / dt (rad/s) of the body forward axis from the body rate: -(C_b^l omega_eb^b)_up
+    (transport rate left out: 3e-6 rad/s at 20 m/s)."""
+    lat, lon, _ = earth.ecef_to_geodetic(state.pos_e)
+    c = state.dcm_e_b
+    omega_eb = np.asarray(omega_ib_b, dtype=np.float64) - c.T @ earth.OMEGA_IE_E
+    up_e = earth.dcm_e_l(lat, lon)[:, 2]
+    return -float(up_e @ (c @ omega_eb))
 
 
 def heading(

@@ -34,6 +34,7 @@ from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.record import EpochArrays, Trajectory
 from insgps_ros.nav.filter.smoother import Smoothed
+from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.strapdown import to_geodetic
 
 FloatArray = npt.NDArray[np.float64]
@@ -61,7 +62,8 @@ class Solution:
     pos_e: FloatArray
     vel_e: FloatArray
     q_e_b: FloatArray
-    p_nav: FloatArray  # 9 x 9 covariance of position, velocity, misalignment (e frame)
+    p_nav: FloatArray  # 9 x 9 covariance of position, velocity, misalignment (e frame) at ...
+    p_nav_rows: IntArray  # ... these rows (the whole seconds)
 
     def __len__(self) -> int:
         return len(self.gps_ns)
@@ -123,16 +125,42 @@ def _attitude_jacobian(dcm_l_b: FloatArray) -> FloatArray:
     return j
 
 
+CHUNK_ROWS = 20_000  # grid rows per step: the temporaries stay bounded for any run length
+
+
 def on_grid(
     traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None = None, grid: IntArray | None = None
 ) -> Solution:
-    """Interpolate the (smoothed) trajectory to the output grid (module docstring)."""
+    """Interpolate the (smoothed) trajectory to the output grid (module docstring), in chunks."""
     if len(traj) < 2:
         raise NavError("output: fewer than two navigation states")
-    pos, vel, q = corrected(traj, epochs, smoothed)
     t = traj.gps_ns
     g = grid_times(int(t[0]), int(t[-1])) if grid is None else np.asarray(grid, dtype=np.int64)
     g = g[(g >= t[0]) & (g <= t[-1])]
+    parts = []
+    for start in range(0, max(len(g), 1), CHUNK_ROWS):
+        gc = g[start : start + CHUNK_ROWS]
+        lo = max(int(np.searchsorted(t, gc[0], side="right")) - 2, 0) if len(gc) else 0
+        hi = min(int(np.searchsorted(t, gc[-1], side="right")) + 2, len(t)) if len(gc) else 2
+        sub = Trajectory(
+            t[lo:hi], traj.pos_e[lo:hi], traj.vel_e[lo:hi], traj.q_e_b[lo:hi], traj.segment[lo:hi]
+        )
+        parts.append(_on_grid(sub, epochs, smoothed, gc))
+    if len(parts) == 1:
+        return parts[0]
+    off = np.cumsum([0] + [len(p) for p in parts[:-1]])
+    fields = {}
+    for name in Solution.__dataclass_fields__:
+        if name == "p_nav_rows":
+            fields[name] = np.concatenate([p.p_nav_rows + o for p, o in zip(parts, off, strict=True)])
+        else:
+            fields[name] = np.concatenate([getattr(p, name) for p in parts])
+    return Solution(**fields)
+
+
+def _on_grid(traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None, g: IntArray) -> Solution:
+    pos, vel, q = corrected(traj, epochs, smoothed)
+    t = traj.gps_ns
     j = np.clip(np.searchsorted(t, g, side="right") - 1, 0, len(t) - 2)
     j1 = j + 1
     h = (t[j1] - t[j]).astype(np.float64) / 1e9
@@ -158,18 +186,21 @@ def on_grid(
         p_start, p_end = epochs.p_post, np.concatenate([epochs.p_prior[1:], epochs.p_post[-1:]])
     else:
         p_start, p_end = smoothed.p, smoothed.p_end
-    nav = np.r_[ix.POS, ix.VEL, ix.ATT]
-    p9_start = p_start[:, nav][:, :, nav]
-    p9_end = p_end[:, nav][:, :, nav]
-    p9 = segment_interpolate(g, seg, epochs.gps_ns, p9_start, p9_end)
+    # the three 3x3 blocks the sigmas need, interpolated within each segment
+    blocks_start = np.stack([p_start[:, b, b] for b in (ix.POS, ix.VEL, ix.ATT)], axis=1)
+    blocks_end = np.stack([p_end[:, b, b] for b in (ix.POS, ix.VEL, ix.ATT)], axis=1)
+    blocks = segment_interpolate(g, seg, epochs.gps_ns, blocks_start, blocks_end)
     r = earth.dcm_e_l_array(geo.lat_rad, geo.lon_rad)  # C_l^e per row
-    rt = np.swapaxes(r, 1, 2)
-    pos_l = rt @ p9[:, 0:3, 0:3] @ r
-    vel_l = rt @ p9[:, 3:6, 3:6] @ r
-    att_l = rt @ p9[:, 6:9, 6:9] @ r
-    jac = _attitude_jacobian(rt @ quat_to_dcm(q_g))
-    att_e = jac @ att_l @ np.swapaxes(jac, 1, 2)
-    diag = np.s_[:, [0, 1, 2], [0, 1, 2]]
+    pos_l = np.einsum("nji,njk,nki->ni", r, blocks[:, 0], r)  # diag(R^T P R)
+    vel_l = np.einsum("nji,njk,nki->ni", r, blocks[:, 1], r)
+    jac = _attitude_jacobian(np.swapaxes(r, 1, 2) @ quat_to_dcm(q_g)) @ np.swapaxes(r, 1, 2)
+    att_e = np.einsum("nij,njk,nik->ni", jac, blocks[:, 2], jac)  # diag(J R^T P R J^T)
+    # the full 9 x 9 navigation covariance on whole seconds only (for the NEES)
+    whole = np.flatnonzero(g % NS_PER_S == 0)
+    nav = np.r_[ix.POS, ix.VEL, ix.ATT]
+    p9 = segment_interpolate(
+        g[whole], seg[whole], epochs.gps_ns, p_start[:, nav][:, :, nav], p_end[:, nav][:, :, nav]
+    )
     modes = np.array(epochs.mode, dtype=np.str_)[seg]
     return Solution(
         g,
@@ -182,11 +213,12 @@ def on_grid(
         geo.heading_rad,
         modes,
         epochs.num_sats[seg].astype(np.int64),
-        np.sqrt(np.maximum(pos_l[diag], 0.0)),
-        np.sqrt(np.maximum(vel_l[diag], 0.0)),
-        np.sqrt(np.maximum(att_e[diag], 0.0)),
+        np.sqrt(np.maximum(pos_l, 0.0)),
+        np.sqrt(np.maximum(vel_l, 0.0)),
+        np.sqrt(np.maximum(att_e, 0.0)),
         pos_g,
         vel_g,
         q_g,
         p9,
+        whole,
     )

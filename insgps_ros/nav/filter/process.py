@@ -37,7 +37,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -55,7 +55,7 @@ from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.config import FilterConfig
 from insgps_ros.nav.filter.engine import ImuRows, InsEngine, Steps, initial_covariance
 from insgps_ros.nav.filter.kalman import MeasurementSet, UpdateResult
-from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord
+from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord, splice
 from insgps_ros.nav.filter.yaw_gsf import GsfSettings, YawGsf
 from insgps_ros.nav.gnss import batch
 from insgps_ros.nav.gnss.double_difference import (
@@ -128,6 +128,7 @@ class ProcessOptions:
     # tests and benchmarks: start with this heading (rad) as if unknown, or as if known
     initial_heading_rad: float | None = None
     initial_heading_known: bool = False
+    initial_heading_sigma_rad: float | None = None
     start_ns: int | None = None  # first GNSS epoch to use (default: the first with a fix)
     end_ns: int | None = None
 
@@ -136,7 +137,7 @@ class ProcessOptions:
 class PassResult:
     record: ForwardRecord
     stats: Counter[str]
-    results: list[UpdateResult]
+    results: deque[UpdateResult]        # the last updates in full
     aligned_ns: int | None
     aligned_heading_rad: float
     aligned_sigma_rad: float
@@ -145,6 +146,8 @@ class PassResult:
     heading_change_to_alignment_rad: float
     engine: InsEngine
     aligned_at_start: bool
+    splice_at: tuple[int, int] | None = None   # (this pass's epoch, the first pass's epoch)
+    nis: list[tuple[int, str, float, int, int]] = field(default_factory=list)   # every update
 
 
 @dataclass
@@ -241,6 +244,7 @@ class GnssSource:
 
 # -- helpers ---------------------------------------------------------------------------------------
 
+
 def reception_time_ns(dd: DoubleDifferenceEpoch, remote_pos_e: FloatArray) -> int:
     """True reception time of the remote epoch: transmission time (dated by the pseudorange on the
     satellite clock, corrected to GPS time) plus the light time to ``remote_pos_e``; median over
@@ -248,7 +252,6 @@ def reception_time_ns(dd: DoubleDifferenceEpoch, remote_pos_e: FloatArray) -> in
     st = dd.remote.transmissions.states
     geo = batch.geometric_ranges(st.pos_e, np.asarray(remote_pos_e, dtype=np.float64))
     return int(np.median(st.gps_ns + np.round(geo.transit_s * NS_PER_S).astype(np.int64)))
-
 
 
 def _heading_of_state(state: StrapdownState) -> float:
@@ -366,7 +369,9 @@ class ForwardPass:
         self.source = source
         self.progress = progress
         self.stats: Counter[str] = Counter()
-        self.results: list[UpdateResult] = []
+        # the last updates in full (diagnostics), and every update's normalized distance
+        self.results: deque[UpdateResult] = deque(maxlen=64)
+        self.nis: list[tuple[int, str, float, int, int]] = []   # (gps_ns, kind, nis, accepted, offered)
         self.record = ForwardRecord()
         self.engine: InsEngine | None = None
         self.aligned = False
@@ -386,6 +391,11 @@ class ForwardPass:
         self.gsf_dt = 0.0
         self.clock_initialized = False
         self.aligned_at_start = False
+        # second pass: stop once the state agrees with the first pass after its alignment
+        self.splice_target: PassResult | None = None
+        self.splice_at: tuple[int, int] | None = None
+        self._agree = 0
+        self._first_index: dict[int, int] = {}
 
     # -- events -----------------------------------------------------------------------------------
 
@@ -428,7 +438,9 @@ class ForwardPass:
             t_h = nxt_head.gps_ns if nxt_head is not None else None
             if t_g is None and t_h is None:
                 break
-            take_gnss = t_h is None or (t_g is not None and t_g <= t_h)
+            merge_ns = round(self.cfg.heading_merge_s * NS_PER_S)
+            merged = t_g is not None and t_h is not None and abs(t_h - t_g) <= merge_ns
+            take_gnss = t_h is None or (t_g is not None and t_g <= t_h) or merged
             t_next = t_g if take_gnss else t_h
             assert t_next is not None
             if t_next > end_ns:
@@ -446,7 +458,9 @@ class ForwardPass:
             self._advance_with_virtual(t_next)
             if take_gnss:
                 assert nxt_gnss is not None
-                self._gnss_epoch(nxt_gnss)
+                self._gnss_epoch(nxt_gnss, heading=nxt_head if merged else None)
+                if merged:
+                    head_i += 1
                 if src is not None:
                     src.advance()
                 else:
@@ -457,9 +471,17 @@ class ForwardPass:
                 head_i += 1
             if self.progress is not None:
                 self.progress(self.engine.state.gps_ns)
+            if self.splice_at is not None:
+                break
+        if self.splice_at is not None:
+            assert self.engine is not None
+            return self._result(start_ns)
         # to the end of the data
         self._advance_with_virtual(end_ns)
-        self._epoch(end_ns, "end", [])
+        self._epoch(end_ns, "end", None)
+        return self._result(start_ns)
+
+    def _result(self, start_ns: int) -> PassResult:
         assert self.engine is not None
         return PassResult(
             self.record,
@@ -473,7 +495,36 @@ class ForwardPass:
             self.heading_change_to_alignment,
             self.engine,
             self.aligned_at_start,
+            self.splice_at,
+            self.nis,
         )
+
+    def _check_splice(self, t_ns: int, k: int) -> None:
+        """Second pass: agree with the first pass (post-alignment) for a while -> stop, splice there."""
+        target = self.splice_target
+        eng = self.engine
+        assert target is not None and eng is not None
+        if target.aligned_ns is None or t_ns < target.aligned_ns + round(self.cfg.splice_min_s * NS_PER_S):
+            return
+        if not self._first_index:
+            self._first_index = {e.gps_ns: i for i, e in enumerate(target.record.epochs)}
+        k1 = self._first_index.get(t_ns)
+        post1 = None if k1 is None else target.record.epochs[k1].post_nav
+        if k1 is None or post1 is None or target.record.epochs[k1].chain_break:
+            self._agree = 0
+            return
+        st = eng.state
+        here = np.concatenate([st.pos_e, st.vel_e, st.q_e_b])
+        from insgps_ros.nav.filter.record import _nav_difference
+
+        d = _nav_difference(here, post1)[:9]
+        p9 = eng.p[:9, :9]
+        if float(d @ np.linalg.solve(p9, d)) < self.cfg.splice_max_mahalanobis:
+            self._agree += 1
+        else:
+            self._agree = 0
+        if self._agree >= self.cfg.splice_epochs:
+            self.splice_at = (k, k1)
 
     # -- initialization -----------------------------------------------------------------------------
 
@@ -538,7 +589,10 @@ class ForwardPass:
         window = min(int(opt.levelling_max_s * NS_PER_S / rows.dt_ns), len(rows) - i0)
         seg = slice(i0, i0 + window)
         periods = al.static_periods(rows.gps_ns_end[seg], rows.omega_ib_b[seg], rows.f_b[seg], opt.alignment)
-        static = bool(periods) and periods[0].first == 0 and speed < opt.alignment.static_max_gps_speed_mps
+        # the GPS speed vetoes a static IMU only when it is clearly above its own noise
+        speed_sigma = math.inf if fix.vel_cov is None else math.sqrt(float(np.trace(fix.vel_cov)) / 3.0)
+        moving = speed > max(opt.alignment.static_max_gps_speed_mps, 3.0 * speed_sigma)
+        static = bool(periods) and periods[0].first == 0 and not moving
         if static:
             p = periods[0]
             f_mean = rows.f_b[seg][p.first : p.stop].mean(axis=0)
@@ -562,6 +616,8 @@ class ForwardPass:
                 if opt.initial_heading_known
                 else cfg.initial_heading_sigma_rad
             )
+            if opt.initial_heading_sigma_rad is not None:
+                h_sigma = opt.initial_heading_sigma_rad
             known = opt.initial_heading_known
         else:
             near = [h for h in self.headings if abs(h.gps_ns - t0) <= NS_PER_S]
@@ -658,7 +714,7 @@ class ForwardPass:
         while t_ns - self.last_epoch_ns > max_ns * 1.5:
             t_v = self.last_epoch_ns + max_ns
             self._advance(t_v)
-            self._epoch(t_v, "virtual", [])
+            self._epoch(t_v, "virtual", None)
         self._advance(t_ns)
 
     def _gsf_accumulate(self, steps: Steps) -> None:
@@ -673,11 +729,11 @@ class ForwardPass:
         self,
         t_ns: int,
         kind: str,
-        sets: list[MeasurementSet | Callable[[], list[MeasurementSet]]],
+        build: Callable[[], list[MeasurementSet]] | None,
         num_sats: int = 0,
         positioning: str | None = None,
     ) -> list[UpdateResult]:
-        """Record an epoch at the nominal's time, applying the measurement sets (built lazily)."""
+        """Record an epoch at the nominal's time with one joint update of the sets ``build`` makes."""
         eng = self.engine
         assert eng is not None and eng.state.gps_ns == t_ns
         phi = eng.propagate_covariance()
@@ -686,18 +742,18 @@ class ForwardPass:
         pre_g, pre_a = eng.gyro_drift_b.copy(), eng.accel_bias_b.copy()
         pre_clock = (eng.clock_m, eng.clock_drift_mps)
         out: list[UpdateResult] = []
-        for item in sets:
-            built = item() if callable(item) else [item]
-            for m in built:
-                h_before = _heading_of_state(eng.state) if self.gsf is not None or not self.aligned else 0.0
-                res = eng.update(m)
-                out.append(res)
-                self.results.append(res)
-                if res.accepted_rows and (self.gsf is not None or not self.aligned):
-                    dh = float(wrap_pi(_heading_of_state(eng.state) - h_before))
-                    self.heading_corrections += dh
-                    if self.gsf is not None:
-                        self.gsf.shift(dh)
+        sets = build() if build is not None else []
+        if sets:
+            track = self.gsf is not None or not self.aligned
+            h_before = _heading_of_state(eng.state) if track else 0.0
+            out = eng.update_many(sets)
+            self.results.extend(out)
+            self.nis.extend((r.gps_ns, r.kind, r.nis, r.accepted_rows, r.offered_rows) for r in out)
+            if track and any(r.accepted_rows for r in out):
+                dh = float(wrap_pi(_heading_of_state(eng.state) - h_before))
+                self.heading_corrections += dh
+                if self.gsf is not None:
+                    self.gsf.shift(dh)
         post = eng.state
         dx = _state_difference(
             pre,
@@ -726,62 +782,85 @@ class ForwardPass:
             self.rejected_in_row = 0
         mode = self.last_mode if self.aligned else "ins-align"
         seg = self.record.add_epoch(
-            EpochRecord(t_ns, kind, phi, p_prior, eng.p.copy(), dx, mode, self.last_num_sats)
+            EpochRecord(t_ns, kind, phi, p_prior, eng.p.copy(), dx, mode, self.last_num_sats, False,
+                        np.concatenate([post.pos_e, post.vel_e, post.q_e_b]))
         )
+        if self.splice_target is not None and kind == "gnss":
+            self._check_splice(t_ns, seg)
         self.record.add_samples(np.array([t_ns]), post.pos_e[None], post.vel_e[None], post.q_e_b[None], seg)
         self.last_epoch_ns = t_ns
         return out
 
-    def _gnss_epoch(self, ep: PreparedEpoch, first: bool = False) -> None:
+    def _heading_set(self, ho: HeadingObservation) -> MeasurementSet:
+        """Heading measurement at the nominal's time; an observation up to ``heading_merge_s`` away is
+        brought to it with the heading rate (error ~ heading acceleration x dt^2 / 2)."""
+        eng = self.engine
+        assert eng is not None
+        m = meas.heading(eng.state, ho.heading_rad, ho.sigma_rad, self.cfg, eng.state.gps_ns)
+        dt = (ho.gps_ns - eng.state.gps_ns) / NS_PER_S
+        if dt != 0.0:
+            rate = meas.heading_rate(eng.state, eng.last_omega_ib_b)
+            m = replace(m, z=np.array([float(wrap_pi(m.z[0] - rate * dt))]))
+        return m
+
+    def _gnss_epoch(
+        self, ep: PreparedEpoch, first: bool = False, heading: HeadingObservation | None = None
+    ) -> None:
         eng = self.engine
         assert eng is not None
         cfg = self.cfg
         t = ep.reception_ns
-        sets: list[MeasurementSet | Callable[[], list[MeasurementSet]]] = []
         positioning: str | None = None
-
-        def ant() -> meas.Antenna:
-            return meas.antenna(eng.state, cfg.lever_arm_b_m, eng.last_omega_ib_b)
-
         if ep.dd is not None:
-            dd = ep.dd
-            sets.append(lambda: [meas.dd_pseudorange(dd, ant(), cfg, t)])
-            sets.append(lambda: [m for m in [meas.dd_range_rate(dd, ant(), cfg, t)] if m is not None])
             positioning = "ins-dgps"
             self.stats["epochs: DGPS"] += 1
         elif ep.undiff is not None:
-            ue = ep.undiff
-            self._init_clock(ue)
-            assert self.gnss is not None
-            sol = self.gnss.solver
-            sets.append(
-                lambda: meas.undifferenced(
-                    ue,
-                    ant(),
-                    eng.clock_m,
-                    eng.clock_drift_mps,
-                    cfg,
-                    self.gnss.undifferenced if self.gnss else None,  # type: ignore[arg-type]
-                    t,
-                    sol.pseudorange_sigma_floor_m,
-                    sol.pseudorange_sigma_elevation_m,
-                    sol.range_rate_sigma_floor_mps,
-                    sol.range_rate_sigma_elevation_mps,
-                )
-            )
+            self._init_clock(ep.undiff)
             positioning = "ins-spp"
             self.stats["epochs: single receiver"] += 1
         elif ep.fix is not None:
-            fx = ep.fix
-            sets.append(lambda: [meas.position(ant(), fx.pos_e, fx.pos_cov_e, cfg, t)])
-            if fx.vel_e is not None and fx.vel_cov_e is not None:
-                vel_e, vel_cov = fx.vel_e, fx.vel_cov_e
-                sets.append(lambda: [meas.velocity(ant(), vel_e, vel_cov, cfg, t)])
             positioning = "ins-gnss"
             self.stats["epochs: loosely coupled"] += 1
+
+        def build() -> list[MeasurementSet]:
+            a = meas.antenna(eng.state, cfg.lever_arm_b_m, eng.last_omega_ib_b)
+            sets: list[MeasurementSet] = []
+            if ep.dd is not None:
+                sets.append(meas.dd_pseudorange(ep.dd, a, cfg, t))
+                rr = meas.dd_range_rate(ep.dd, a, cfg, t)
+                if rr is not None:
+                    sets.append(rr)
+            elif ep.undiff is not None and self.gnss is not None:
+                sol = self.gnss.solver
+                sets.extend(
+                    meas.undifferenced(
+                        ep.undiff,
+                        a,
+                        eng.clock_m,
+                        eng.clock_drift_mps,
+                        cfg,
+                        self.gnss.undifferenced,
+                        t,
+                        sol.pseudorange_sigma_floor_m,
+                        sol.pseudorange_sigma_elevation_m,
+                        sol.range_rate_sigma_floor_mps,
+                        sol.range_rate_sigma_elevation_mps,
+                    )
+                )
+            elif ep.fix is not None:
+                sets.append(meas.position(a, ep.fix.pos_e, ep.fix.pos_cov_e, cfg, t))
+                if ep.fix.vel_e is not None and ep.fix.vel_cov_e is not None:
+                    sets.append(meas.velocity(a, ep.fix.vel_e, ep.fix.vel_cov_e, cfg, t))
+            if heading is not None:
+                sets.append(self._heading_set(heading))
+            return sets
+
         if self.gsf is not None and not first:
             self._gsf_step(ep)
-        self._epoch(t, "gnss", sets, ep.num_sats, positioning)
+        self._epoch(t, "gnss", build, ep.num_sats, positioning)
+        if heading is not None:
+            self.stats["epochs: heading"] += 1
+            self._check_heading_alignment(heading.gps_ns)
         if self.rejected_in_row >= cfg.rejected_epochs_before_reset:
             self._reset_from_gnss(ep, "every measurement rejected")
 
@@ -802,23 +881,22 @@ class ForwardPass:
     def _heading_epoch(self, ho: HeadingObservation) -> None:
         eng = self.engine
         assert eng is not None
-        cfg = self.cfg
-        self._epoch(
-            ho.gps_ns,
-            "heading",
-            [lambda: [meas.heading(eng.state, ho.heading_rad, ho.sigma_rad, cfg, ho.gps_ns)]],
-            self.last_num_sats,
-            None,
-        )
+        self._epoch(ho.gps_ns, "heading", lambda: [self._heading_set(ho)], self.last_num_sats, None)
         self.stats["epochs: heading"] += 1
-        if not self.aligned:
-            res = self.results[-1] if self.results else None
-            if res is not None and res.accepted_rows:
-                self.aligned = True
-                self.aligned_ns = ho.gps_ns
-                self.aligned_heading = _heading_of_state(eng.state)
-                self.aligned_sigma = self._heading_sigma()
-                self.heading_change_to_alignment = self._gyro_heading_change()
+        self._check_heading_alignment(ho.gps_ns)
+
+    def _check_heading_alignment(self, t_ns: int) -> None:
+        eng = self.engine
+        assert eng is not None
+        if self.aligned:
+            return
+        res = next((r for r in reversed(self.results) if r.kind == "heading"), None)
+        if res is not None and res.accepted_rows and res.gps_ns == eng.state.gps_ns:
+            self.aligned = True
+            self.aligned_ns = eng.state.gps_ns
+            self.aligned_heading = _heading_of_state(eng.state)
+            self.aligned_sigma = self._heading_sigma()
+            self.heading_change_to_alignment = self._gyro_heading_change()
 
     def _heading_sigma(self) -> float:
         eng = self.engine
@@ -991,10 +1069,17 @@ def process(
         opt2 = replace(options, use_gsf=False)
         second = ForwardPass(rows, gnss, fixes, headings, opt2, source, None)
         second.stats = stats2
+        second.splice_target = p1
         final = second.run(start_heading=(h0, s0))
         stats["second pass from the aligned heading carried back"] = 1
-    epochs = final.record.epoch_arrays()
-    traj = final.record.trajectory()
+    if final.splice_at is not None:
+        k2, k1 = final.splice_at
+        traj, epochs = splice(final.record, p1.record, k2, k1)
+        stats["second pass joined the first at (s after start)"] = round(
+            (int(epochs.gps_ns[k2]) - p1.start_ns) / NS_PER_S)
+    else:
+        epochs = final.record.epoch_arrays()
+        traj = final.record.trajectory()
     fwd_epochs = p1.record.epoch_arrays()
     forward = output.on_grid(p1.record.trajectory(), fwd_epochs)
     smoothed = None
