@@ -1,4 +1,4 @@
-"""Integration filter on the simulated van tests #1 and #2 (config/scenarios.yaml) beside the thesis.
+"""Integration filter on the simulated van tests #1 and #2 (benchmarks/scenarios.yaml) beside the thesis.
 
 For each scenario: the IMU (simulated MotionPak volts, 640 Hz, compensated with the shipped
 calibration), the GPS of a remote and a master receiver from the real broadcast file of
@@ -45,6 +45,7 @@ from insgps_ros.params.gnss import GnssSettings, load_gnss_settings
 from insgps_ros.params.gnss_sim import load_simulation_config
 from insgps_ros.params.scenarios import load_scenario
 
+SCENARIOS = Path(__file__).resolve().parent / "scenarios.yaml"
 NAV = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "format_sample" / "nav.rnx"
 MINUTES = float(os.environ.get("FILTER_BENCH_MINUTES", "0") or 0) or None
 
@@ -94,7 +95,7 @@ def scenario_settings(cfg: sc.ScenarioConfig) -> GnssSettings:
 
 
 def make(name: str, minutes: float | None = MINUTES) -> Data:
-    cfg = load_scenario(name, overrides={"minutes": minutes} if minutes else None)
+    cfg = load_scenario(name, SCENARIOS, overrides={"minutes": minutes} if minutes else None)
     settings = scenario_settings(cfg)
     nav = read_nav_file(NAV)
     store = EphemerisStore(settings.ephemeris, nav.ephemerides)

@@ -40,6 +40,7 @@ from insgps_ros.params.scenarios import load_scenario
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+SCENARIOS = Path(__file__).resolve().parent / "scenarios.yaml"
 NAV = ROOT.parent / "shared" / "data" / "format_sample" / "nav.rnx"
 RUNS = 2
 
@@ -58,7 +59,7 @@ def _load_bench_filter() -> Any:
 def make_files(folder: Path, minutes: float) -> dict[str, Any]:
     """Simulate the van test and write the user's files into ``folder``."""
     bf = _load_bench_filter()
-    cfg = load_scenario("van1", overrides={"minutes": minutes})
+    cfg = load_scenario("van1", SCENARIOS, overrides={"minutes": minutes})
     traj = sc.trajectory(cfg)
     comp = mechanization.load_mechanization()
     channels, daq = imu_sampler.load_channels()

@@ -2,7 +2,7 @@
 
 Everything is simulated from one segment trajectory (:mod:`insgps_ros.nav.trajectory`, the INS
 oracle), so the truth of every quantity is known: the IMU point's trajectory, the antenna's
-(lever arm, eqs. 5.16, 5.17), the sensor errors. Scenario parameters live in config/scenarios.yaml
+(lever arm, eqs. 5.16, 5.17), the sensor errors. Scenario parameters live in benchmarks/scenarios.yaml
 (:class:`ScenarioConfig`); the GPS error budget is documented there.
 
 - IMU: the MotionPak model (:mod:`insgps_ros.nav.imu.motionpak`) along the IMU point, 640 Hz.
@@ -48,7 +48,7 @@ IntArray = npt.NDArray[np.int64]
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """One simulated test (config/scenarios.yaml; SI units and radians here)."""
+    """One simulated test (benchmarks/scenarios.yaml; SI units and radians here)."""
 
     name: str
     description: str

@@ -1,6 +1,8 @@
-"""config/scenarios.yaml -> :class:`insgps_ros.nav.scenarios.ScenarioConfig` (one section per scenario).
+"""Scenario files -> :class:`insgps_ros.nav.scenarios.ScenarioConfig` (one section per scenario).
 
-Every key is required; degrees in the file, radians in the core.
+The simulated van tests of the benchmarks live in benchmarks/scenarios.yaml (they are test
+cases, not a node's configuration). Every key is required; degrees in the file, radians in the
+core.
 """
 
 from __future__ import annotations
@@ -13,11 +15,8 @@ import numpy as np
 
 from insgps_ros.nav.gpstime import from_week_tow
 from insgps_ros.nav.scenarios import ScenarioConfig
-from insgps_ros.params.files import config_path
 from insgps_ros.params.spec import Params, ParamSpec, load_node
 from insgps_ros.params.units import D2R
-
-FILE = "scenarios.yaml"
 
 
 def _f(
@@ -67,11 +66,9 @@ def _pairs(p: Params, key: str, width: int) -> list[tuple[float, ...]]:
     return [tuple(values[i : i + width]) for i in range(0, len(values), width)]
 
 
-def load_scenario(
-    name: str, path: Path | None = None, overrides: Mapping[str, object] | None = None
-) -> ScenarioConfig:
-    """Scenario ``name`` (a section of config/scenarios.yaml, or of ``path``)."""
-    p = load_node(path or config_path(FILE), name, SPECS, overrides)
+def load_scenario(name: str, path: Path, overrides: Mapping[str, object] | None = None) -> ScenarioConfig:
+    """Scenario ``name``: a section of the scenario file ``path``."""
+    p = load_node(path, name, SPECS, overrides)
     if p.number("static_minutes") >= p.number("minutes"):
         raise p.error("static_minutes", f"value {p.number('static_minutes')} must be below minutes")
     mask = _pairs(p, "building_mask_deg", 3)

@@ -37,7 +37,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -137,7 +137,7 @@ class ProcessOptions:
 class PassResult:
     record: ForwardRecord
     stats: Counter[str]
-    results: deque[UpdateResult]        # the last updates in full
+    results: list[UpdateResult]
     aligned_ns: int | None
     aligned_heading_rad: float
     aligned_sigma_rad: float
@@ -369,8 +369,8 @@ class ForwardPass:
         self.source = source
         self.progress = progress
         self.stats: Counter[str] = Counter()
-        # the last updates in full (diagnostics), and every update's normalized distance
-        self.results: deque[UpdateResult] = deque(maxlen=64)
+        # every update in full (diagnostics; the live filter trims it), and its normalized distance
+        self.results: list[UpdateResult] = []
         self.nis: list[tuple[int, str, float, int, int]] = []   # (gps_ns, kind, nis, accepted, offered)
         self.record = ForwardRecord()
         self.engine: InsEngine | None = None

@@ -1,4 +1,5 @@
-# Simulated van tests of the integration filter (insgps_ros/nav/scenarios.py, benchmarks/bench_filter.py).
+# Simulated van tests of the integration filter (insgps_ros/nav/scenarios.py, benchmarks/bench_filter.py,
+# benchmarks/bench_process.py).
 # ROS 2 params-file format, one section per scenario; units in the key names. Read by
 # insgps_ros/params/scenarios.py (every key required).
 #
