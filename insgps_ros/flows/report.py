@@ -117,7 +117,7 @@ def solution_from(t: Trajectory) -> Solution:
     modes = np.array(t.solution if len(t.solution) == n else [""] * n, dtype=np.str_)
     sats = np.nan_to_num(t.num_sats if len(t.num_sats) == n else np.zeros(n)).astype(np.int64)
     return Solution(t.gps_ns, lat, lon, h, vel, roll, pitch, heading, modes, sats, sd_enu, sd_vel, sd_att,
-                    pos_e, vel_e, q, p)
+                    pos_e, vel_e, q, p, np.arange(n, dtype=np.int64))
 
 
 def read_optional_column(path: Path, name: str) -> FloatArray | None:
