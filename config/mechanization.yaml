@@ -28,3 +28,9 @@ mechanization:
     accel_scale_error_percent: [0.2, -0.15, 0.1]  # accelerometer scale factor errors to remove [%]
     accel_misalignment_deg: [0.2, 0.1, -0.15, 0.25, 0.1, -0.2]  # accelerometer misalignments of eq. 3.4 to remove (xy, xz, yx, yz, zx, zy) [deg]
     coning_sculling: true  # apply the two-interval coning and sculling corrections (§3.3)
+    history_s: 30.0  # node: rows kept for re-integration (GNSS and base latency, ekf hold, with margin) [s]
+    aided_timeout_s: 3.0  # node: no correction for this long: free-inertial [s]
+    filter_config_file: ""  # node: ekf.yaml for the covariance's process noise ('': the shipped one)
+    imu_frame_id: "base_link"  # node: sensor_msgs/Imu frame (ROS body axes of the IMU point)
+    odom_frame_id: "insgps_enu"  # node: Odometry frame: ENU tangent plane at the first corrected position
+    odom_child_frame_id: "base_link"  # node: Odometry child frame

@@ -29,3 +29,9 @@ def thesis_body_to_ros(vec_b: FloatArray) -> FloatArray:
 def dcm_l_ros_from_dcm_l_b(dcm_l_b: FloatArray) -> FloatArray:
     """C_b^l (thesis body to ENU) -> C_ros^l (ROS body to ENU), the orientation ROS messages carry."""
     return np.asarray(dcm_l_b, dtype=np.float64) @ DCM_ROS_THESIS.T
+
+
+def covariance_thesis_to_ros(cov_b: FloatArray) -> FloatArray:
+    """A 3x3 covariance of a thesis-body vector -> the same covariance in ROS body axes."""
+    out: FloatArray = DCM_ROS_THESIS @ np.asarray(cov_b, dtype=np.float64) @ DCM_ROS_THESIS.T
+    return out

@@ -15,15 +15,27 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from insgps_msgs.msg import ClockModel, DualAntennaHeading, GpsEphemeris, ObservationEpoch, RawImuBlock
+from insgps_msgs.msg import (
+    ClockModel,
+    DualAntennaHeading,
+    FilterCorrection,
+    GpsEphemeris,
+    InsState,
+    ObservationEpoch,
+    RawImuBlock,
+)
 from insgps_msgs.msg import SatelliteObservation as SatMsg
-from sensor_msgs.msg import NavSatFix, NavSatStatus, TimeReference
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, TimeReference
 
 from insgps_ros.io.daq.tagger import TaggedBlock
 from insgps_ros.io.receivers.types import FixType, ReceiverFix
 from insgps_ros.nav import earth
 from insgps_ros.nav.gnss import types as gt
 from insgps_ros.nav.gpstime import NS_PER_S, from_unix_ns, leap_seconds_at, to_unix_ns
+from insgps_ros.nav.live.filter import EpochResult
+from insgps_ros.nav.live.outputs import NavOutput
+from insgps_ros.nav.live.realtime import Correction, InsOutput
 from insgps_ros.nav.timing.discipline import ClockEstimate
 from insgps_ros.nav.timing.timebase import ClockStatus
 
@@ -33,6 +45,11 @@ def leap_seconds(gps_ns: int) -> int:
     """GPS - UTC at a GPS time, from the leap-second table of :mod:`insgps_ros.nav.gpstime`."""
     day = dt.datetime.fromtimestamp(to_unix_ns(int(gps_ns)) // NS_PER_S, tz=dt.UTC).date()
     return leap_seconds_at(day)
+
+
+def unix_of(gps_ns: int) -> int:
+    """GPS ns -> Unix (UTC) ns with the table's leap seconds (latency measurements against the host clock)."""
+    return to_unix_ns(int(gps_ns), leap_seconds(gps_ns))
 
 
 def stamp(gps_ns: int, leap_seconds: int) -> Time:
@@ -304,3 +321,128 @@ def enu_covariance(cov_e: np.ndarray, lat_rad: float, lon_rad: float) -> np.ndar
     r = earth.dcm_e_l(lat_rad, lon_rad)
     out: np.ndarray = r.T @ np.asarray(cov_e, dtype=np.float64) @ r
     return out
+
+
+# ------------------------------------------------------------------ navigation outputs
+def _xyz(target: Any, v: Any) -> None:
+    target.x, target.y, target.z = (float(x) for x in v)
+
+
+def _quat_msg(target: Any, q_wxyz: Any) -> None:
+    target.w, target.x, target.y, target.z = (float(x) for x in q_wxyz)
+
+
+def _quat_core(q: Any) -> np.ndarray:
+    return np.array([q.w, q.x, q.y, q.z])
+
+
+def _cov3(m: np.ndarray) -> list[float]:
+    return [float(v) for v in np.asarray(m, dtype=np.float64).reshape(9)]
+
+
+_INS_MODES = {0: "aligning", 1: "free_inertial", 2: "aided"}
+
+
+def ins_state(out: InsOutput, nav: NavOutput, leap: int, frame_id: str = "earth") -> InsState:
+    msg = InsState()
+    msg.header.stamp = stamp(out.gps_ns, leap)
+    msg.header.frame_id = frame_id
+    msg.gps_time_ns = int(out.gps_ns)
+    msg.mode = int(out.mode)
+    _xyz(msg.position_e_m, out.pos_e)
+    _xyz(msg.vel_e_mps, out.vel_e)
+    _quat_msg(msg.quat_e_b, out.q_e_b)
+    msg.lat_rad, msg.lon_rad, msg.height_m = nav.lat_rad, nav.lon_rad, nav.height_m
+    msg.roll_rad, msg.pitch_rad, msg.heading_rad = nav.roll_rad, nav.pitch_rad, nav.heading_rad
+    _xyz(msg.gyro_drift_radps, out.gyro_drift_b)
+    _xyz(msg.accel_bias_mps2, out.accel_bias_b)
+    msg.state_dim = int(out.covariance.shape[0])
+    msg.covariance = np.ascontiguousarray(out.covariance, dtype=np.float64).ravel()
+    return msg
+
+
+def ins_state_core(msg: Any) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                     np.ndarray]:
+    """(gps_ns, mode, pos_e, vel_e, q_e_b, covariance, gyro_drift_b, accel_bias_b) of an InsState."""
+    n = int(msg.state_dim)
+    cov = np.frombuffer(msg.covariance, dtype=np.float64).reshape(n, n).copy() if n else np.zeros((0, 0))
+    p, v = msg.position_e_m, msg.vel_e_mps
+    g, a = msg.gyro_drift_radps, msg.accel_bias_mps2
+    return (int(msg.gps_time_ns), int(msg.mode), np.array([p.x, p.y, p.z]), np.array([v.x, v.y, v.z]),
+            _quat_core(msg.quat_e_b), cov, np.array([g.x, g.y, g.z]), np.array([a.x, a.y, a.z]))
+
+
+def imu(out: InsOutput, nav: NavOutput, leap: int, frame_id: str) -> Imu:
+    """sensor_msgs/Imu: orientation of the ROS body in ENU, rates and specific force in ROS body axes."""
+    msg = Imu()
+    msg.header.stamp = stamp(out.gps_ns, leap)
+    msg.header.frame_id = frame_id
+    x, y, z, w = (float(v) for v in nav.quat_enu_ros_xyzw)
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
+    msg.orientation_covariance = _cov3(nav.att_cov_enu_rad2)
+    _xyz(msg.angular_velocity, nav.omega_ros_b)
+    msg.angular_velocity_covariance = _cov3(nav.omega_cov_ros_b)
+    _xyz(msg.linear_acceleration, nav.f_ros_b)
+    msg.linear_acceleration_covariance = _cov3(nav.f_cov_ros_b)
+    return msg
+
+
+def odometry(out: InsOutput, nav: NavOutput, enu_m: np.ndarray, leap: int, frame_id: str,
+             child_frame_id: str) -> Odometry:
+    """nav_msgs/Odometry: pose in the local ENU frame ``frame_id``, twist in the ROS body frame."""
+    msg = Odometry()
+    msg.header.stamp = stamp(out.gps_ns, leap)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    pose = msg.pose.pose
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in enu_m)
+    x, y, z, w = (float(v) for v in nav.quat_enu_ros_xyzw)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = nav.pos_cov_enu_m2
+    cov[3:, 3:] = nav.att_cov_enu_rad2
+    msg.pose.covariance = [float(v) for v in cov.reshape(36)]
+    _xyz(msg.twist.twist.linear, nav.vel_ros_b_mps)
+    _xyz(msg.twist.twist.angular, nav.omega_ros_b)
+    tw = np.zeros((6, 6))
+    tw[:3, :3] = nav.vel_cov_ros_b
+    tw[3:, 3:] = nav.omega_cov_ros_b
+    msg.twist.covariance = [float(v) for v in tw.reshape(36)]
+    return msg
+
+
+def filter_correction(r: EpochResult, sequence: int, leap: int) -> FilterCorrection:
+    msg = FilterCorrection()
+    msg.header.stamp = stamp(r.gps_ns, leap)
+    msg.header.frame_id = "earth"
+    msg.sequence = int(sequence)
+    msg.gps_time_ns = int(r.gps_ns)
+    msg.kind, msg.mode, msg.num_sats = r.kind, r.mode, int(r.num_sats)
+    _xyz(msg.position_e_m, r.state.pos_e)
+    _xyz(msg.vel_e_mps, r.state.vel_e)
+    _quat_msg(msg.quat_e_b, r.state.q_e_b)
+    _xyz(msg.delta_position_e_m, r.dx[0:3])
+    _xyz(msg.delta_vel_e_mps, r.dx[3:6])
+    _xyz(msg.misalignment_e_rad, r.dx[6:9])
+    _xyz(msg.gyro_drift_radps, r.gyro_drift_b)
+    _xyz(msg.accel_bias_mps2, r.accel_bias_b)
+    msg.covariance = np.ascontiguousarray(r.covariance, dtype=np.float64).ravel()
+    return msg
+
+
+def correction_core(msg: Any) -> Correction:
+    n = FilterCorrection.STATE_DIM
+    cov = np.frombuffer(msg.covariance, dtype=np.float64)
+    if cov.size != n * n:
+        raise ValueError(f"FilterCorrection {msg.sequence}: covariance has {cov.size} values, not {n * n}")
+    p, v = msg.position_e_m, msg.vel_e_mps
+    g, a = msg.gyro_drift_radps, msg.accel_bias_mps2
+    return Correction(int(msg.sequence), int(msg.gps_time_ns), np.array([p.x, p.y, p.z]),
+                      np.array([v.x, v.y, v.z]), _quat_core(msg.quat_e_b), cov.reshape(n, n).copy(),
+                      np.array([g.x, g.y, g.z]), np.array([a.x, a.y, a.z]))
+
+
+# NavSatFix status of a filter solution: honest about what the position rests on
+FIX_STATUS = {"ins-dgps": NavSatStatus.STATUS_GBAS_FIX, "ins-spp": NavSatStatus.STATUS_FIX,
+              "ins-gnss": NavSatStatus.STATUS_FIX, "ins-free": NavSatStatus.STATUS_NO_FIX,
+              "ins-align": NavSatStatus.STATUS_NO_FIX}

@@ -132,7 +132,40 @@ ALIGNMENT_SPECS: tuple[ParamSpec, ...] = (
         0.0,
     ),
 )
-SPECS: tuple[ParamSpec, ...] = FILTER_SPECS + ALIGNMENT_SPECS
+# the ekf node (insgps_ros/nodes/ekf.py, insgps_ros/nav/live/filter.py)
+LIVE_SPECS: tuple[ParamSpec, ...] = (
+    _f(
+        "live_init_wait_s",
+        "s",
+        "node: IMU data after the first epoch before initializing (levelling)",
+        0.0,
+        600.0,
+    ),
+    _f(
+        "live_max_master_wait_s",
+        "s",
+        "node: wait this long for a base epoch before going single-receiver",
+        0.0,
+        60.0,
+    ),
+    _f("live_hold_s", "s", "node: process an epoch once the IMU data are this far past it", 0.0, 10.0),
+    _f("live_history_s", "s", "node: 64 Hz rows kept (initialization, re-initialization)", 10.0, 3600.0),
+    _f(
+        "live_reinit_wait_s",
+        "s",
+        "node: at start, wait this long for a running INS to re-initialize from",
+        0.0,
+        600.0,
+    ),
+    ParamSpec(
+        "live_config_dir",
+        str,
+        "",
+        "node: folder of gnss.yaml, mechanization.yaml, imu_sampler.yaml ('': the shipped config)",
+    ),
+    ParamSpec("fix_frame_id", str, "", "node: frame of the published NavSatFix (the IMU point)"),
+)
+SPECS: tuple[ParamSpec, ...] = FILTER_SPECS + ALIGNMENT_SPECS + LIVE_SPECS
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,17 @@ SPECS: tuple[ParamSpec, ...] = (
         5.0,
     ),
     ParamSpec("coning_sculling", bool, "", "apply the two-interval coning and sculling corrections (§3.3)"),
+    # the mechanization node (insgps_ros/nodes/mechanization.py, insgps_ros/nav/live/realtime.py)
+    ParamSpec("history_s", float, "s", "node: 64 Hz rows kept to re-integrate after a late correction", 1.0),
+    ParamSpec("aided_timeout_s", float, "s", "node: no correction for this long: free-inertial", 0.1),
+    ParamSpec(
+        "filter_config_file", str, "", "node: ekf.yaml whose process noise grows the covariance ('': shipped)"
+    ),
+    ParamSpec(
+        "imu_frame_id", str, "", "node: frame of the published sensor_msgs/Imu (ROS body axes, REP-103)"
+    ),
+    ParamSpec("odom_frame_id", str, "", "node: the local ENU frame of nav_msgs/Odometry (REP-105)"),
+    ParamSpec("odom_child_frame_id", str, "", "node: the body frame of nav_msgs/Odometry"),
 )
 
 

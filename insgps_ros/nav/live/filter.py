@@ -78,6 +78,7 @@ class EpochResult:
     mode: str                        # "ins-dgps", "ins-spp", "ins-free", "ins-align"
     num_sats: int
     updates: tuple[UpdateResult, ...]
+    dx: FloatArray                   # the correction applied at this epoch (prior minus posterior)
 
 
 class LiveFilter:
@@ -269,8 +270,10 @@ class LiveFilter:
         new = tuple(fp.results[self._seen_results:])
         self._seen_results = len(fp.results)
         mode = fp.last_mode if fp.aligned else "ins-align"
+        last = fp.record.epochs[-1] if fp.record.epochs else None
+        dx = last.dx.copy() if last is not None and last.gps_ns == eng.state.gps_ns else np.zeros(ix.N_STATES)
         return EpochResult(eng.state.gps_ns, kind, eng.state, eng.p.copy(), eng.gyro_drift_b.copy(),
-                           eng.accel_bias_b.copy(), mode, fp.last_num_sats, new)
+                           eng.accel_bias_b.copy(), mode, fp.last_num_sats, new, dx)
 
     def _trim(self) -> None:
         fp = self.fp

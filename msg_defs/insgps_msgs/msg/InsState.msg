@@ -19,5 +19,5 @@ float64 pitch_rad
 float64 heading_rad                 # clockwise from North
 geometry_msgs/Vector3 gyro_drift_radps    # estimates in use by the compensation, body axes
 geometry_msgs/Vector3 accel_bias_mps2
-uint32 state_dim                    # n, the dimension of covariance (0 when not available)
+uint32 state_dim                    # n, the dimension of covariance (0 when not available; 17: FilterCorrection order)
 float64[] covariance                # row-major n x n, state order as FilterCorrection

@@ -1,0 +1,169 @@
+"""The end-of-run report of ``insgps run --simulate``: what the graph produced against the truth.
+
+- Navigation: the real-time INS output (InsState, 64 Hz) against the drive's trajectory, in the
+  layout of the thesis tables (:mod:`insgps_ros.nav.filter.evaluation`: mean and RMS of the
+  position, velocity and attitude errors, and the NEES of the navigation states), after
+  ``settle_s`` (the filter's initialization and alignment).
+- Time: the clock models the timebase published, used as the imu_sampler uses them (each from
+  its reference until the next), against the simulated oscillator's truth: the error of a DAQ
+  sample's GPS tag; separately inside PPS outages (holdover).
+- Samples: every RawImuBlock's ``num_samples`` against the sample indices (nothing lost).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from insgps_ros.nav.filter import states as ix
+from insgps_ros.nav.filter.evaluation import ErrorTable, Reference, errors, nees, table
+from insgps_ros.nav.filter.output import Solution
+from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.nav.live.outputs import nav_output
+from insgps_ros.nav.timing.discipline import ClockEstimate
+from insgps_ros.nav.timing.oscillator import SimulatedOscillator
+from insgps_ros.nav.trajectory import Trajectory
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+def solution_of(
+    gps_ns: IntArray,
+    pos_e: FloatArray,
+    vel_e: FloatArray,
+    q_e_b: FloatArray,
+    cov: FloatArray,
+    modes: list[str],
+) -> Solution:
+    """A :class:`Solution` from the real-time states (InsState)."""
+    n = len(gps_ns)
+    lat, lon, h = np.empty(n), np.empty(n), np.empty(n)
+    vel_enu, sd_enu, sd_vel = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    roll, pitch, heading, sd_att = np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3))
+    for k in range(n):
+        o = nav_output(pos_e[k], vel_e[k], q_e_b[k], cov[k], np.zeros(3), np.zeros(3))
+        lat[k], lon[k], h[k] = o.lat_rad, o.lon_rad, o.height_m
+        vel_enu[k] = o.vel_enu_mps
+        sd_enu[k] = np.sqrt(np.maximum(np.diag(o.pos_cov_enu_m2), 0.0))
+        sd_vel[k] = np.sqrt(np.maximum(np.diag(o.vel_cov_enu), 0.0))
+        sd_att[k] = np.sqrt(np.maximum(np.diag(o.att_cov_enu_rad2), 0.0))
+        roll[k], pitch[k], heading[k] = o.roll_rad, o.pitch_rad, o.heading_rad
+    return Solution(
+        np.asarray(gps_ns, dtype=np.int64),
+        lat,
+        lon,
+        h,
+        vel_enu,
+        roll,
+        pitch,
+        heading,
+        np.array(modes),
+        np.zeros(n, np.int64),
+        sd_enu,
+        sd_vel,
+        sd_att,
+        pos_e,
+        vel_e,
+        q_e_b,
+        cov[:, : ix.ATT.stop, : ix.ATT.stop],
+    )
+
+
+def reference_of(traj: Trajectory, gps_ns: IntArray) -> Reference:
+    t = traj.sample_gps(np.asarray(gps_ns, dtype=np.int64))
+    return Reference(
+        t.gps_ns, t.lat_rad, t.lon_rad, t.height_m, t.vel_l, t.roll_rad, t.pitch_rad, t.heading_rad
+    )
+
+
+@dataclass(frozen=True)
+class NavReport:
+    table: ErrorTable
+    nees_in_band: float
+    nees_below_upper: float
+    epochs: int
+
+
+def navigation_report(traj: Trajectory, sol: Solution, settle_s: float) -> NavReport:
+    start = int(sol.gps_ns[0]) + round(settle_s * NS_PER_S)
+    end = min(int(sol.gps_ns[-1]), traj.start_gps_ns + round(traj.duration_s * NS_PER_S))
+    keep = (sol.gps_ns >= start) & (sol.gps_ns <= end)
+    if not np.any(keep):
+        raise ValueError(f"no real-time output after the {settle_s:g} s settling time")
+    ref = reference_of(traj, sol.gps_ns[keep])
+    err = errors(sol, ref, start, end)
+    consistency = nees(sol, err)
+    return NavReport(table(err), consistency.share_in_band, consistency.share_below_upper, len(err.gps_ns))
+
+
+@dataclass(frozen=True)
+class TimeReport:
+    rms_us: float
+    max_us: float
+    holdover_max_us: float | None  # inside PPS outages
+    holdover_end_us: float | None  # at the end of the longest outage
+    models: int
+
+
+def time_report(
+    models: list[ClockEstimate],
+    osc: SimulatedOscillator,
+    outages_s: list[tuple[float, float]],
+    settle_s: float = 20.0,
+    per_interval: int = 8,
+) -> TimeReport:
+    """Tag errors when each model is used from its reference to the next one's."""
+    models = sorted(models, key=lambda m: m.reference_local_ns)
+    errs, hold = [], []
+    end_err: float | None = None
+    first_local = models[0].reference_local_ns if models else 0
+    longest = max(outages_s, key=lambda o: o[1]) if outages_s else None
+    for m, nxt in itertools.pairwise(models):
+        if m.reference_local_ns - first_local < settle_s * NS_PER_S:
+            continue
+        local = np.linspace(m.reference_local_ns, nxt.reference_local_ns, per_interval + 1)[1:].astype(
+            np.int64
+        )
+        truth = osc.gps_ns(local)
+        tagged = m.gps_ns_array(local)
+        e = (tagged - truth) / 1e3
+        since = (truth - osc.epoch_gps_ns) / NS_PER_S
+        inside = np.zeros(len(local), bool)
+        for start, dur in outages_s:
+            inside |= (since >= start + 1.5) & (since < start + dur)
+        errs.append(e[~inside])
+        hold.append(e[inside])
+        if longest is not None and inside.any():
+            at_end = inside & (since >= longest[0] + longest[1] - 2.0)
+            if at_end.any():
+                end_err = float(np.max(np.abs(e[at_end])))
+    all_e = np.concatenate(errs) if errs else np.empty(0)
+    all_h = np.concatenate(hold) if hold else np.empty(0)
+    return TimeReport(
+        float(np.sqrt(np.mean(all_e**2))) if len(all_e) else float("nan"),
+        float(np.max(np.abs(all_e))) if len(all_e) else float("nan"),
+        float(np.max(np.abs(all_h))) if len(all_h) else None,
+        end_err,
+        len(models),
+    )
+
+
+@dataclass(frozen=True)
+class SampleReport:
+    blocks: int
+    samples: int
+    index_span: int  # last index + n - first index: what the DAQ took
+    lost: int
+    sequence_gaps: int
+
+
+def sample_report(sequence: IntArray, first_index: IntArray, num_samples: IntArray) -> SampleReport:
+    order = np.argsort(sequence)
+    seq, idx, n = sequence[order], first_index[order], num_samples[order]
+    span = int(idx[-1] + n[-1] - idx[0]) if len(idx) else 0
+    total = int(n.sum())
+    return SampleReport(len(seq), total, span, span - total, int(np.count_nonzero(np.diff(seq) != 1)))

@@ -1,0 +1,265 @@
+"""Node ``ekf``: the centralized integration filter, live (thesis ch. 5; issue 11 item 6).
+
+Subscribes to the raw IMU blocks (it compensates them itself, exactly as the mechanization node
+does, so both integrate identical rows), the remote and master observation epochs, the
+ephemerides (latched: a restarted ekf gets them at once) and the dual-antenna headings, and runs
+:class:`~insgps_ros.nav.live.filter.LiveFilter`: the forward filter of ``insgps process``
+(DD pseudorange and Doppler, heading, gate, feedback, yaw alignment), lagging the IMU stream by the
+GNSS latency. For each epoch it publishes a ``FilterCorrection`` (the corrected state at the epoch,
+covariance, sensor estimates; the mechanization node applies it with re-integration) and the
+filter's ``NavSatFix`` of the IMU point (ENU covariance in m², status from what the position rests
+on: DGPS -> GBAS_FIX, single receiver -> FIX, free-inertial / aligning -> NO_FIX).
+
+Restart: at start the node listens to the mechanization's ``InsState`` for ``live_reinit_wait_s``;
+if the INS is running (aided or free-inertial) and its time lies within the rows received since,
+the filter starts from that state and covariance instead of re-initializing from GNSS (no new
+levelling, no heading alignment). Diagnostics: mode, satellites, updates and gated rows per
+measurement type, the last epoch's normalized innovation squared.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from insgps_ros.nav.filter import process as pr
+from insgps_ros.nav.filter.measurements import UndifferencedSettings
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.imu.compensation import ImuCompensator
+from insgps_ros.nav.live.filter import EpochResult, LiveFilter, LiveSettings
+from insgps_ros.nav.live.outputs import nav_output
+from insgps_ros.nav.live.rows import RowBuilder
+from insgps_ros.nav.strapdown import StrapdownState
+from insgps_ros.nodes import convert, qos, topics
+from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, run_node
+from insgps_ros.params import ekf as spec
+from insgps_ros.params.files import config_path
+from insgps_ros.params.gnss import load_gnss_settings
+from insgps_ros.params.imu_sampler import load_channels
+from insgps_ros.params.mechanization import load_mechanization
+from insgps_ros.params.spec import build_nav
+
+NAME = "ekf"
+
+
+class EkfApp:
+    def __init__(self, ctx: NodeContext) -> None:
+        from insgps_msgs.msg import (
+            DualAntennaHeading,
+            FilterCorrection,
+            GpsEphemeris,
+            InsState,
+            ObservationEpoch,
+            RawImuBlock,
+        )
+        from sensor_msgs.msg import NavSatFix
+
+        self.ctx = ctx
+        p = ctx.params
+        ekf = spec.build_filter(p)
+        alignment = spec.build_alignment(p)
+        folder = Path(p.text("live_config_dir")) if p.text("live_config_dir") else None
+
+        def cfg(name: str) -> Path:
+            return folder / name if folder is not None and (folder / name).is_file() else config_path(name)
+
+        mech = load_mechanization(cfg("mechanization.yaml"))
+        channels, _ = load_channels(cfg("imu_sampler.yaml"))
+        gnss = load_gnss_settings(cfg("gnss.yaml"))
+        self.options = pr.ProcessOptions(
+            filter=ekf.filter,
+            alignment=alignment,
+            strapdown=mech.strapdown,
+            levelling_max_s=ekf.levelling_max_s,
+            moving_tilt_sigma_rad=ekf.moving_tilt_sigma_rad,
+            use_gsf=ekf.gsf_enabled,
+            second_pass=False,
+            smooth=False,
+        )
+        s = gnss.solver
+        inputs = pr.GnssInputs(
+            EphemerisStore(gnss.ephemeris, []),
+            s,
+            gnss.dd,
+            UndifferencedSettings(
+                s.signal,
+                s.elevation_mask_rad,
+                s.atmosphere,
+                s.tropo_mapping,
+                s.klobuchar_default,
+                s.apply_ionosphere,
+                s.apply_troposphere,
+            ),
+            [],
+            None,
+            None,
+        )
+        live = build_nav(
+            p,
+            lambda: LiveSettings(
+                p.number("live_max_master_wait_s"), p.number("live_hold_s"), p.number("live_init_wait_s")
+            ),
+        )
+        self.rate_hz = mech.design.sample_rate_hz
+        rows = RowBuilder(
+            ImuCompensator(mech.design, mech.compensation, channels, mech.tolerance_ns),
+            p.number("live_history_s"),
+        )
+        self.filter = LiveFilter(self.options, inputs, rows, live)
+        self.fix_frame = p.text("fix_frame_id")
+        self.reinit_until = time.monotonic() + p.number("live_reinit_wait_s")
+        self.pending_ins: Any = None
+        self.sequence = 0
+        self.last: EpochResult | None = None
+        self.counts: dict[str, int] = {
+            "blocks": 0,
+            "remote_epochs": 0,
+            "master_epochs": 0,
+            "ephemerides": 0,
+            "headings": 0,
+            "corrections": 0,
+            "wrong_rate_blocks": 0,
+        }
+        self.updates: dict[str, int] = {}
+        self.gated: dict[str, int] = {}
+        node = ctx.node
+        self.pub_corr = node.create_publisher(FilterCorrection, topics.CORRECTION, qos.EVENTS)
+        self.pub_fix = node.create_publisher(NavSatFix, topics.FIX, qos.EVENTS)
+        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.SENSOR)
+        node.create_subscription(ObservationEpoch, topics.REMOTE_OBS, self._on_remote, qos.EVENTS)
+        node.create_subscription(ObservationEpoch, topics.MASTER_OBS, self._on_master, qos.EVENTS)
+        node.create_subscription(GpsEphemeris, topics.EPHEMERIS, self._on_eph, qos.LATCHED)
+        node.create_subscription(DualAntennaHeading, topics.HEADING, self._on_heading, qos.EVENTS)
+        self.ins_sub = node.create_subscription(InsState, topics.INS_STATE, self._on_ins, qos.SENSOR)
+        self.diagnostics = Diagnostics(ctx, self._report)
+
+    # ----------------------------------------------------------------- inputs
+    def _on_block(self, msg: Any) -> None:
+        if abs(msg.sample_rate_hz - self.rate_hz) > 1e-9:
+            self.counts["wrong_rate_blocks"] += 1
+            return
+        self.counts["blocks"] += 1
+        times, samples = convert.raw_imu_samples(msg)
+        self.filter.add_samples(times, samples)
+        self._reinitialize_if_possible()
+        if not self.filter.initialized and time.monotonic() < self.reinit_until:
+            return  # a running INS may still be announced
+        self._step()
+
+    def _on_remote(self, msg: Any) -> None:
+        self.counts["remote_epochs"] += 1
+        self.filter.add_remote(convert.observation_epoch_core(msg))
+
+    def _on_master(self, msg: Any) -> None:
+        self.counts["master_epochs"] += 1
+        self.filter.add_master(convert.observation_epoch_core(msg))
+
+    def _on_eph(self, msg: Any) -> None:
+        self.counts["ephemerides"] += 1
+        self.filter.add_ephemeris(convert.gps_ephemeris_core(msg))
+
+    def _on_heading(self, msg: Any) -> None:
+        h = convert.dual_antenna_heading_core(msg)
+        if not msg.flags & msg.FLAG_HEADING_VALID:
+            return
+        sigma = (
+            h.heading_sigma_rad if np.isfinite(h.heading_sigma_rad) and h.heading_sigma_rad > 0 else np.nan
+        )
+        if not np.isfinite(sigma):
+            self.counts["headings_without_sigma"] = self.counts.get("headings_without_sigma", 0) + 1
+            return  # a heading without a sigma cannot be weighted
+        self.counts["headings"] += 1
+        self.filter.add_heading(pr.HeadingObservation(h.gps_ns, h.heading_rad, float(sigma)))
+
+    def _on_ins(self, msg: Any) -> None:
+        if time.monotonic() > self.reinit_until or self.filter.initialized:
+            self.ctx.node.destroy_subscription(self.ins_sub)
+            return
+        if msg.mode != msg.MODE_ALIGNING and msg.state_dim == 17:
+            self.pending_ins = msg
+
+    def _reinitialize_if_possible(self) -> None:
+        msg = self.pending_ins
+        if msg is None or self.filter.initialized:
+            return
+        t, _, pos, vel, q, cov, gyro, accel = convert.ins_state_core(msg)
+        state = StrapdownState(t, pos, vel, q)
+        if self.filter.initialize_from(state, cov, gyro, accel):
+            self.pending_ins = None
+            self.ctx.log.info("re-initialized from the running INS (mechanization node)")
+
+    # ----------------------------------------------------------------- filter
+    def _step(self) -> None:
+        results = self.filter.step()
+        for r in results:
+            for u in r.updates:
+                self.updates[u.kind] = self.updates.get(u.kind, 0) + (1 if u.accepted_rows else 0)
+                self.gated[u.kind] = self.gated.get(u.kind, 0) + len(u.rejected_rows)
+        if not results:
+            return
+        # a batch (catch-up after initialization): only the newest correction matters downstream
+        r = results[-1]
+        self.last = r
+        self.sequence += 1
+        leap = convert.leap_seconds(r.gps_ns)
+        self.pub_corr.publish(convert.filter_correction(r, self.sequence, leap))
+        self.counts["corrections"] += 1
+        nav = nav_output(
+            r.state.pos_e,
+            r.state.vel_e,
+            r.state.q_e_b,
+            r.covariance,
+            r.state.prev_omega_ib_b,
+            r.state.prev_f_b,
+        )
+        self.pub_fix.publish(
+            convert.nav_sat_fix(
+                nav.lat_rad,
+                nav.lon_rad,
+                nav.height_m,
+                nav.pos_cov_enu_m2,
+                r.gps_ns,
+                leap,
+                self.fix_frame,
+                convert.FIX_STATUS.get(r.mode, 0),
+            )
+        )
+
+    def _report(self) -> tuple[int, str, dict[str, Any]]:
+        values: dict[str, Any] = {
+            **self.counts,
+            **{f"updates.{k}": v for k, v in self.updates.items()},
+            **{f"gated_rows.{k}": v for k, v in self.gated.items()},
+            **{f"stats.{k}": v for k, v in self.filter.stats.items()},
+        }
+        if self.last is None:
+            return Diagnostics.WARN, "initializing (waiting for GNSS and levelling)", values
+        r = self.last
+        sig = np.sqrt(np.maximum(np.diag(r.covariance)[:3], 0.0))
+        values.update(
+            {
+                "mode": r.mode,
+                "satellites": r.num_sats,
+                "position_sigma_m": f"{float(np.linalg.norm(sig)):.2f}",
+            }
+        )
+        nis = [u.nis for u in r.updates if u.accepted_rows]
+        if nis:
+            values["last_nis"] = f"{nis[-1]:.2f}"
+        level = Diagnostics.OK if r.mode == "ins-dgps" else Diagnostics.WARN
+        return level, f"{r.mode}, {r.num_sats} satellites, sigma {float(np.linalg.norm(sig)):.2f} m", values
+
+    def close(self) -> None:
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(NAME, spec.SPECS, EkfApp, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
