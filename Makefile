@@ -30,8 +30,12 @@ $(MSGS_STAMP): $(DEPS_STAMP) $(MSG_SOURCES)
 	$(PY) tools/build_msgs.py
 	touch $@
 
+# The daemon on simulated hardware (README): the five nodes, simulated DAQ / receivers / PPS, a few
+# minutes of van drive, a bag of everything, the error table at the end. DEMO_SECONDS=600 for longer.
+DEMO_SECONDS ?= 180
+DEMO_DIR := build/demo/$(shell date +%Y%m%d-%H%M%S)
 demo: setup
-	$(VENV)/bin/insgps demo
+	$(VENV)/bin/insgps run --simulate --duration $(DEMO_SECONDS) --record $(DEMO_DIR)/bag --run-dir $(DEMO_DIR)
 
 check: setup
 	$(VENV)/bin/ruff check insgps_ros tests tools benchmarks

@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import sys
 import threading
+import time
 from collections import Counter
 from typing import Any
 
@@ -39,7 +40,7 @@ ROLES = {"remote": ReceiverRole.REMOTE, "master": ReceiverRole.MASTER, "heading"
 
 class ParserApp:
     def __init__(self, ctx: NodeContext) -> None:
-        from insgps_msgs.msg import DualAntennaHeading
+        from insgps_msgs.msg import ClockModel, DualAntennaHeading
         from insgps_msgs.msg import GpsEphemeris as EphMsg
         from insgps_msgs.msg import ObservationEpoch as ObsMsg
         from sensor_msgs.msg import NavSatFix
@@ -60,6 +61,11 @@ class ParserApp:
         self.sources: dict[str, Any] = {}
         self.ephemerides: set[tuple[int, int, float]] = set()
         self.station: StationPosition | None = None
+        # GPS time from the timebase (or the remote receiver's own epochs): the week of the base's
+        # RTCM 3 time of week and of 10-bit LNAV weeks; the host clock can be far off (a replayed
+        # or simulated mission, a machine without NTP)
+        self.reference_ns: int | None = None
+        node.create_subscription(ClockModel, topics.CLOCK_MODEL, self._on_clock, qos.EVENTS)
         self.threads = []
         for role in ROLES:
             port = self.settings.port(role)
@@ -78,6 +84,21 @@ class ParserApp:
         roles = ", ".join(f"{r} {self.settings.port(r).source}" for r in self.counts)
         ctx.log.info(f"receivers: {roles}")
 
+    def _on_clock(self, msg: Any) -> None:
+        self.reference_ns = convert.gps_ns_of(msg.header.stamp, int(msg.leap_seconds))
+
+    def _wait_for_reference(self, role: str) -> int | None:
+        """GPS time to resolve weeks with: the timebase's or the remote's; the host clock after 10 s."""
+        deadline = time.monotonic() + 10.0
+        while self.reference_ns is None and not self.stop.is_set() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if self.reference_ns is None and not self.stop.is_set():
+            self.ctx.log.warning(
+                f"{role}: no GPS time from the timebase or the remote receiver yet; "
+                "resolving GPS weeks with the host clock"
+            )
+        return self.reference_ns
+
     # ----------------------------------------------------------------- reading
     def _reader(self, role: str, source_spec: str, baud: int) -> None:
         s = self.settings
@@ -92,7 +113,8 @@ class ParserApp:
                     return
                 continue
             self.sources[role] = source
-            decoder = ReceiverDecoder(ROLES[role], role)
+            reference = self._wait_for_reference(role) if role != "remote" else None
+            decoder = ReceiverDecoder(ROLES[role], role, reference_gps_ns=reference)
             self.decoders[role] = decoder
             counts["opened"] += 1
             try:
@@ -130,6 +152,7 @@ class ParserApp:
                     self.pub_master, convert.observation_epoch(record, convert.leap_seconds(record.gps_ns))
                 )
             elif record.role is ReceiverRole.REMOTE:
+                self.reference_ns = self.reference_ns or record.gps_ns
                 publish(
                     self.pub_remote, convert.observation_epoch(record, convert.leap_seconds(record.gps_ns))
                 )

@@ -102,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        t_close = time.monotonic()
         writer.close()
+        print(f"recorder: bag closed in {time.monotonic() - t_close:.1f} s", file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()  # type: ignore[attr-defined]
     print(json.dumps({"bag": str(args.out), "messages": writer.counts}), flush=True)

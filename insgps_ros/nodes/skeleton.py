@@ -45,7 +45,7 @@ class NodeApp(Protocol):
 
 @dataclass
 class NodeContext:
-    node: Any                    # rclpy.node.Node
+    node: Any  # rclpy.node.Node
     params: Params
     name: str
 
@@ -60,17 +60,27 @@ def _unknown_keys(node: Any, specs: Sequence[ParamSpec]) -> list[str]:
     return sorted(k for k in overrides if k not in known)
 
 
-def run_node(name: str, specs: Sequence[ParamSpec], build: Callable[[NodeContext], NodeApp],
-             argv: Sequence[str] | None = None) -> int:
+def run_node(
+    name: str,
+    specs: Sequence[ParamSpec],
+    build: Callable[[NodeContext], NodeApp],
+    argv: Sequence[str] | None = None,
+) -> int:
     import rclpy as rclpy_module
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    rclpy: Any = rclpy_module            # partly annotated: used through Any
+    rclpy: Any = rclpy_module  # partly annotated: used through Any
     args = list(sys.argv if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format=f"%(asctime)s %(levelname)s {name}: %(message)s")
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    except Exception as err:  # malformed --ros-args: a configuration error
+        logging.getLogger(name).critical(
+            f"refusing to start: the ROS arguments {args[1:]} do not parse: {err}"
+        )
+        return EXIT_CONFIG
     node: Any = Node(name)
     app: NodeApp | None = None
     status = EXIT_OK
@@ -79,9 +89,11 @@ def run_node(name: str, specs: Sequence[ParamSpec], build: Callable[[NodeContext
             unknown = _unknown_keys(node, specs)
             if unknown:
                 plural = "s" if len(unknown) > 1 else ""
-                raise ConfigError(f"node {node.get_fully_qualified_name()} parameters: unknown key{plural} "
-                                  f"{', '.join(map(repr, unknown))}; known: "
-                                  f"{', '.join(sorted(s.name for s in specs))}")
+                raise ConfigError(
+                    f"node {node.get_fully_qualified_name()} parameters: unknown key{plural} "
+                    f"{', '.join(map(repr, unknown))}; known: "
+                    f"{', '.join(sorted(s.name for s in specs))}"
+                )
             params = declare_node(node, specs)
             app = build(NodeContext(node, params, name))
         except (ConfigError, DataError) as err:
@@ -92,8 +104,8 @@ def run_node(name: str, specs: Sequence[ParamSpec], build: Callable[[NodeContext
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
-            pass                                          # a requested stop
-        except Exception:                                 # a bug: log it whole and let the launcher restart
+            pass  # a requested stop
+        except Exception:  # a bug: log it whole and let the launcher restart
             node.get_logger().error(f"crashed:\n{traceback.format_exc()}")
             status = EXIT_CRASH
     finally:
@@ -127,8 +139,12 @@ class Diagnostics:
 
     OK, WARN, ERROR = 0, 1, 2
 
-    def __init__(self, ctx: NodeContext, report: Callable[[], tuple[int, str, Mapping[str, object]]],
-                 period_s: float = 1.0) -> None:
+    def __init__(
+        self,
+        ctx: NodeContext,
+        report: Callable[[], tuple[int, str, Mapping[str, object]]],
+        period_s: float = 1.0,
+    ) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._ctx = ctx
@@ -144,8 +160,9 @@ class Diagnostics:
             level, message, values = self._report()
         msg = DiagnosticArray()
         msg.header.stamp = self._ctx.node.get_clock().now().to_msg()
-        status = DiagnosticStatus(level=bytes([level]), name=f"insgps/{self._ctx.name}", message=message,
-                                  hardware_id=self._ctx.name)
+        status = DiagnosticStatus(
+            level=bytes([level]), name=f"insgps/{self._ctx.name}", message=message, hardware_id=self._ctx.name
+        )
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
         msg.status = [status]
         self._pub.publish(msg)

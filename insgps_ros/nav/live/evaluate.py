@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy import stats
 
 from insgps_ros.nav.filter import states as ix
-from insgps_ros.nav.filter.evaluation import ErrorTable, Reference, errors, nees, table
+from insgps_ros.nav.filter.evaluation import ErrorTable, Reference, errors, table
 from insgps_ros.nav.filter.output import Solution
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.live.outputs import nav_output
@@ -96,8 +97,18 @@ def navigation_report(traj: Trajectory, sol: Solution, settle_s: float) -> NavRe
         raise ValueError(f"no real-time output after the {settle_s:g} s settling time")
     ref = reference_of(traj, sol.gps_ns[keep])
     err = errors(sol, ref, start, end)
-    consistency = nees(sol, err)
-    return NavReport(table(err), consistency.share_in_band, consistency.share_below_upper, len(err.gps_ns))
+    # NEES of the 9 navigation states once a second (the 64 Hz outputs are not on whole seconds)
+    on = np.flatnonzero(np.diff(err.gps_ns // NS_PER_S, prepend=err.gps_ns[0] // NS_PER_S - 1) > 0)
+    eps = err.eps_e[on]
+    p = sol.p_nav[err.rows[on]]
+    values = np.einsum("ni,ni->n", eps, np.linalg.solve(p, eps[:, :, None])[:, :, 0])
+    lo, hi = float(stats.chi2.ppf(0.025, 9)), float(stats.chi2.ppf(0.975, 9))
+    return NavReport(
+        table(err),
+        float(np.mean((values >= lo) & (values <= hi))),
+        float(np.mean(values <= hi)),
+        len(err.gps_ns),
+    )
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,405 @@
+"""The launcher behind ``insgps run``: the five nodes as processes, supervised, with a status line.
+
+``run(options)``:
+
+1. Checks every node's parameter file offline first (the same specs the nodes declare), so a bad
+   value fails before anything starts, naming the file, node, key, value and what is allowed.
+2. ``--simulate``: writes the run's simulation.yaml (the simulation epoch from the broadcast
+   ephemerides, the shared start on CLOCK_MONOTONIC a few seconds ahead, the config folder), starts
+   the simulated receivers (:mod:`.sim_receivers`) and points the nodes at them: the timebase at the
+   simulated PPS and the receiver's TIM-TP port, the imu_sampler at the simulated DAQ, the
+   gps_parser at the vehicle pty and the base's TCP port. Nothing else differs from a real run.
+3. Starts each node as its own process (``python -m insgps_ros.nodes.<node> --ros-args
+   --params-file <config>/<node>.yaml -p ...``), logs in ``<run>/logs/<node>.log``, supervised by
+   :class:`~.supervisor.Supervisor` (restart with a limit; a refused configuration is not restarted).
+   ``--record BAG``: the recorder process (:mod:`.recorder`) first, so it sees everything.
+4. A status line from the graph's ``/diagnostics`` (mode, satellites, IMU rate, clock status, position
+   sigma, restarts): rewritten in place on a terminal, one log line every 10 s otherwise.
+5. Ctrl-C, SIGTERM, ``--duration`` or a node that could not be kept alive: stops everything (the
+   recorder last) and, when simulating, prints the error table against the simulation's truth
+   (:mod:`insgps_ros.nav.live.evaluate`) from the bag (or what the launcher collected).
+
+Exit status: 0, or the supervisor's (2: a node refused its configuration, 3: a node could not be kept
+alive), or 1 when the run could not start or a simulated run's evaluation failed.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from insgps_ros.io.errors import DataError
+from insgps_ros.nodes.supervisor import EXIT_OK, ProcessSpec, Supervisor
+from insgps_ros.params.files import config_path
+
+log = logging.getLogger("insgps.run")
+NODES = ("timebase", "imu_sampler", "gps_parser", "mechanization", "ekf")
+SIM_FILES = ("simulation.yaml", "receiver_sim.yaml", "gnss_sim.yaml", "imu_sim.yaml", "gnss.yaml")
+
+
+@dataclass
+class RunOptions:
+    config_dir: Path | None = None
+    simulate: bool = False
+    duration_s: float | None = None
+    record: Path | None = None
+    run_dir: Path | None = None
+    startup_lead_s: float = 6.0
+    max_restarts: int = 3
+    restart_window_s: float = 60.0
+    status: bool = True
+    extra_overrides: dict[str, dict[str, str]] = field(default_factory=dict)
+
+
+def config_file(options: RunOptions, name: str) -> Path:
+    if options.config_dir is not None and (options.config_dir / name).is_file():
+        return options.config_dir / name
+    return config_path(name)
+
+
+def check_configs(options: RunOptions) -> None:
+    """Every node's file through its specs (what the node will declare); DataError on the first fault."""
+    import importlib
+
+    from insgps_ros.params.spec import load_node
+
+    for name in NODES:
+        module = importlib.import_module(f"insgps_ros.params.{name}")
+        load_node(
+            config_file(options, module.FILE), module.NODE, module.SPECS, options.extra_overrides.get(name)
+        )
+
+
+def prepare_simulation(options: RunOptions, run_dir: Path) -> Path:
+    """The run's simulation.yaml: epoch, shared start, config folder, a drive long enough."""
+    from insgps_ros.io.gnss_files import load_gps_ephemerides
+    from insgps_ros.nav.gpstime import NS_PER_S, from_week_tow
+    from insgps_ros.params.simulation import load_simulation
+
+    source = config_file(options, "simulation.yaml")
+    sim = load_simulation(source)
+    if not sim.nav_file.is_file():
+        raise DataError(
+            f"{source}: nav_file {sim.nav_file}: no such file (the simulated receivers need real "
+            "broadcast ephemerides; give nav_file)"
+        )
+    ephemerides = load_gps_ephemerides(sim.nav_file)
+    if not ephemerides:
+        raise DataError(f"{sim.nav_file}: no GPS ephemerides")
+    toes = sorted(e.toe_gps_ns for e in ephemerides)
+    median = toes[len(toes) // 2]
+    epoch = median if sim.start_tow_s < 0 else from_week_tow(median // (604_800 * NS_PER_S), sim.start_tow_s)
+    epoch = epoch // NS_PER_S * NS_PER_S
+    doc = yaml.safe_load(source.read_text())
+    values = doc["simulation"]["ros__parameters"]
+    if options.duration_s is not None:
+        needed = options.duration_s / 60.0 + 0.5
+        if needed > sim.drive_minutes:
+            values["drive_minutes"] = float(np.ceil(needed))
+    values["epoch_gps_ns"] = int(epoch)
+    values["start_monotonic_ns"] = time.monotonic_ns() + round(options.startup_lead_s * NS_PER_S)
+    cfg_dir = run_dir / "config"
+    values["config_dir"] = str(cfg_dir)
+    out = run_dir / "simulation.yaml"
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return out
+
+
+def _copy_config(options: RunOptions, run_dir: Path) -> Path:
+    """The run's config folder: every file the nodes and the simulation read (reproducible runs)."""
+    folder = run_dir / "config"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in (*[f"{n}.yaml" for n in NODES], *SIM_FILES):
+        shutil.copy(config_file(options, name), folder / name)
+    return folder
+
+
+def _node_argv(name: str, params_file: Path, overrides: dict[str, str]) -> list[str]:
+    argv = [sys.executable, "-m", f"insgps_ros.nodes.{name}", "--ros-args", "--params-file", str(params_file)]
+    for key, value in overrides.items():
+        quoted = "'" + str(value).replace("'", "''") + "'"  # a YAML string, also when empty
+        argv += ["-p", f"{key}:={quoted}"]
+    return argv
+
+
+class StatusMonitor:
+    """The launcher's own small ROS participant: /diagnostics for the status line, the real-time
+    states and clock models for a simulated run's report when nothing is recorded."""
+
+    def __init__(self, collect: bool) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from insgps_msgs.msg import ClockModel, InsState, RawImuBlock
+        from rclpy.node import Node
+
+        from insgps_ros.nodes import qos, topics
+
+        self.context: Any = rclpy.Context()  # type: ignore[attr-defined]
+        rclpy.init(context=self.context)
+        self.node: Any = Node("insgps_run_status", context=self.context)
+        self.status: dict[str, tuple[int, str, dict[str, str]]] = {}
+        self.states: list[Any] = []
+        self.clocks: list[Any] = []
+        self.blocks: list[tuple[int, int, int]] = []
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 50)
+        if collect:
+            self.node.create_subscription(InsState, topics.INS_STATE, self.states.append, qos.SENSOR)
+            self.node.create_subscription(ClockModel, topics.CLOCK_MODEL, self.clocks.append, qos.EVENTS)
+            self.node.create_subscription(
+                RawImuBlock,
+                topics.RAW_IMU,
+                self._on_block,
+                qos.SENSOR,
+            )
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _on_block(self, m: Any) -> None:
+        self.blocks.append((int(m.sequence), int(m.first_sample_index), int(m.num_samples)))
+
+    def _spin(self) -> None:
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.2)
+        except Exception:  # the context was shut down under the spin
+            return
+
+    def _on_diag(self, msg: Any) -> None:
+        for s in msg.status:
+            self.status[s.name] = (
+                s.level[0] if isinstance(s.level, bytes) else int(s.level),
+                s.message,
+                {v.key: v.value for v in s.values},
+            )
+
+    def line(self, elapsed_s: float, restarts: int) -> str:
+        def value(node: str, key: str, default: str = "-") -> str:
+            return self.status.get(f"insgps/{node}", (0, "", {}))[2].get(key, default)
+
+        return (
+            f"{int(elapsed_s) // 60:02d}:{int(elapsed_s) % 60:02d}  mode {value('ekf', 'mode', 'init')}  "
+            f"sats {value('ekf', 'satellites')}  IMU {value('imu_sampler', 'rate_hz')} Hz "
+            f"(lost {value('imu_sampler', 'lost_samples', '0')})  clock {value('timebase', 'status')} "
+            f"{value('timebase', 'sigma_us')} us  sigma {value('mechanization', 'position_sigma_m')} m  "
+            f"restarts {restarts}"
+        )
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)  # type: ignore[attr-defined]
+        self.thread.join(timeout=2.0)
+
+
+def run(options: RunOptions) -> int:
+    run_dir = options.run_dir or Path(os.environ.get("TMPDIR", "/tmp")) / f"insgps-run-{os.getpid()}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "logs").mkdir(exist_ok=True)
+    try:
+        check_configs(options)
+    except DataError as err:
+        log.error("refusing to start: %s", err)
+        return 2
+    cfg = _copy_config(options, run_dir)
+    overrides: dict[str, dict[str, str]] = {n: dict(options.extra_overrides.get(n, {})) for n in NODES}
+    overrides["mechanization"]["filter_config_file"] = str(cfg / "ekf.yaml")
+    overrides["ekf"]["live_config_dir"] = str(cfg)
+    sim_proc: subprocess.Popen[str] | None = None
+    sim_file: Path | None = None
+    env = dict(os.environ)
+    if options.simulate:
+        try:
+            sim_file = prepare_simulation(
+                RunOptions(cfg, True, options.duration_s, startup_lead_s=options.startup_lead_s), run_dir
+            )
+        except DataError as err:
+            log.error("cannot simulate: %s", err)
+            return 1
+        sim_log = (run_dir / "logs" / "sim_receivers.log").open("w")
+        sim_proc = subprocess.Popen(
+            [sys.executable, "-m", "insgps_ros.nodes.sim_receivers", "--simulation", str(sim_file)],
+            stdout=subprocess.PIPE,
+            stderr=sim_log,
+            text=True,
+            env=env,
+            start_new_session=True,
+        )
+        assert sim_proc.stdout is not None
+        line = sim_proc.stdout.readline()
+        if not line:
+            log.error("the simulated receivers did not start; see %s", run_dir / "logs" / "sim_receivers.log")
+            return 1
+        ports = json.loads(line)
+        log.info(
+            "simulated receivers: vehicle %s, its time port %s, base tcp:127.0.0.1:%s",
+            ports["vehicle"],
+            ports["timing"],
+            ports["base_tcp"],
+        )
+        overrides["timebase"].update(
+            {
+                "pps_source": "simulated",
+                "time_source": f"serial:{ports['timing']}",
+                "simulation_file": str(sim_file),
+            }
+        )
+        overrides["imu_sampler"].update(
+            {"backend": "simulated", "timing_mode": "local_clock", "simulation_file": str(sim_file)}
+        )
+        overrides["gps_parser"].update(
+            {
+                "remote_source": f"serial:{ports['vehicle']}",
+                "master_source": f"tcp:127.0.0.1:{ports['base_tcp']}",
+                "heading_source": "",
+            }
+        )
+    specs: list[ProcessSpec] = []
+    if options.record is not None:
+        if options.record.exists():
+            log.error("refusing to start: --record %s exists already", options.record)
+            _stop_sim(sim_proc)
+            return 2
+        specs.append(
+            ProcessSpec(
+                "recorder",
+                [sys.executable, "-m", "insgps_ros.nodes.recorder", "--out", str(options.record)],
+                env,
+                restart=False,
+                log_path=str(run_dir / "logs" / "recorder.log"),
+                stop_last=True,
+                stop_timeout_s=60.0,
+            )
+        )
+    for name in NODES:
+        specs.append(
+            ProcessSpec(
+                name,
+                _node_argv(name, cfg / f"{name}.yaml", overrides[name]),
+                env,
+                log_path=str(run_dir / "logs" / f"{name}.log"),
+            )
+        )
+    monitor = StatusMonitor(collect=options.simulate and options.record is None)
+    sup = Supervisor(specs, max_restarts=options.max_restarts, restart_window_s=options.restart_window_s)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    tty = sys.stdout.isatty() and options.status
+    t0 = time.monotonic()
+    sup.start()
+    log.info("run folder %s (logs, config)", run_dir)
+    last_print = 0.0
+    try:
+        while not stop.is_set():
+            if not sup.poll():
+                log.error("stopping: %s", sup.failure)
+                break
+            elapsed = time.monotonic() - t0
+            if options.duration_s is not None and elapsed >= options.duration_s + options.startup_lead_s:
+                break
+            restarts = sum(sup.restart_counts.values())
+            if tty:
+                print("\r" + monitor.line(elapsed, restarts).ljust(110), end="", flush=True)
+            elif options.status and elapsed - last_print >= 10.0:
+                last_print = elapsed
+                log.info("%s", monitor.line(elapsed, restarts))
+            stop.wait(0.5)
+    finally:
+        if tty:
+            print()
+        for s, h in previous.items():
+            signal.signal(s, h)
+        sup.stop()
+        _stop_sim(sim_proc)
+        status_now = dict(monitor.status)
+        monitor.close()
+    status = sup.exit_status
+    recorder = sup.children.get("recorder")
+    if recorder is not None and recorder.popen.returncode not in (0, None):
+        log.error("the recorder ended with status %s: the bag may be incomplete", recorder.popen.returncode)
+        status = status or 1
+    del status_now
+    if options.simulate and sim_file is not None:
+        try:
+            print(report(sim_file, options.record, monitor))
+        except (ValueError, DataError, OSError) as err:
+            log.error("evaluation failed: %s", err)
+            status = status or 1
+    return status if status != EXIT_OK else 0
+
+
+def _stop_sim(proc: subprocess.Popen[str] | None) -> None:
+    if proc is None:
+        return
+    proc.terminate()
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def report(sim_file: Path, bag: Path | None, monitor: StatusMonitor) -> str:
+    """The error table of a simulated run (from the bag when one was recorded)."""
+    from insgps_ros.nav.live import evaluate as ev
+    from insgps_ros.nodes.bag_reader import read_run
+    from insgps_ros.params.simulation import load_drive, load_simulation
+
+    sim = load_simulation(sim_file)
+    drive = load_drive(sim)
+    data = read_run(bag) if bag is not None else read_run(None, monitor)
+    lines = ["", f"insgps run --simulate: the error table against the simulation's truth ({sim_file.parent})"]
+    samples = ev.sample_report(data.block_seq, data.block_index, data.block_n)
+    lines.append(
+        f"IMU: {samples.blocks} RawImuBlocks, {samples.samples} samples of {samples.index_span} taken "
+        f"({samples.lost} lost), {samples.sequence_gaps} sequence gaps"
+    )
+    osc = sim.world().make_oscillator()
+    t = ev.time_report(data.clocks, osc, [(float(a), float(b)) for a, b in sim.pps_faults.outages_s])
+    hold = (
+        f"; PPS outage (holdover): max {t.holdover_max_us:.1f} us, {t.holdover_end_us:.1f} us at its end"
+        if t.holdover_max_us is not None and t.holdover_end_us is not None
+        else ""
+    )
+    lines.append(
+        f"time tags (100 ppm oscillator, {sim.oscillator.pps_jitter_sigma_ns / 1e3:g} us PPS jitter): "
+        f"RMS {t.rms_us:.1f} us, max {t.max_us:.1f} us over {t.models} clock models{hold}"
+    )
+    if len(data.ins_t) == 0:
+        lines.append("navigation: no real-time output (the filter did not initialize)")
+        return "\n".join(lines)
+    sol = ev.solution_of(data.ins_t, data.ins_pos, data.ins_vel, data.ins_q, data.ins_cov, data.ins_mode)
+    nav = ev.navigation_report(drive.trajectory, sol, settle_s=30.0)
+    tab = nav.table
+    lines.append(f"navigation (real-time INS, 64 Hz, {nav.epochs} outputs after 30 s): mean / RMS / max")
+    for label, mean, rms, mx in (
+        ("position N E U (m)", tab.pos_mean, tab.pos_rms, tab.pos_max),
+        ("velocity E N U (m/s)", tab.vel_mean, tab.vel_rms, None),
+        ("roll pitch heading (deg)", tab.att_mean, tab.att_rms, tab.att_max),
+    ):
+        cells = " | ".join(
+            f"{m:+.3f} / {r:.3f}" + (f" / {x:.3f}" if mx is not None else "")
+            for m, r, x in zip(mean, rms, mx if mx is not None else [0, 0, 0], strict=True)
+        )
+        lines.append(f"  {label:26s} {cells}")
+    lines.append(
+        f"  NEES of the 9 navigation states in its 95 % band: {100 * nav.nees_in_band:.0f} % of the "
+        f"epochs, below its upper bound: {100 * nav.nees_below_upper:.0f} %"
+    )
+    return "\n".join(lines)
