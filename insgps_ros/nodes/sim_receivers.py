@@ -18,6 +18,7 @@ simulated ``chunk_epochs`` at a time ahead of the pace, so a long drive starts a
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import os
@@ -74,9 +75,10 @@ class Streams:
         while first < n_total:
             n = min(CHUNK_EPOCHS, n_total - first)
             t0 = start + first * self.interval_ns
-            result = simulate(
-                self.store, self.iono, self.sim_cfg, t0, n, self.drive.antenna, self.drive.base_pos_e
-            )
+            # a new seed per chunk: one seed would repeat the same noise and multipath in every chunk,
+            # a bias that no filter can average out (the multipath restarts every chunk instead)
+            cfg = dataclasses.replace(self.sim_cfg, seed=self.sim_cfg.seed + 7919 * first)
+            result = simulate(self.store, self.iono, cfg, t0, n, self.drive.antenna, self.drive.base_pos_e)
             vehicle = vehicle_stream(
                 result.remote,
                 result.truth.remote_pos_e,
