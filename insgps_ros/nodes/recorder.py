@@ -3,10 +3,10 @@
 Its own process (it must not slow a navigation node down, and a crash of it must not take one
 with it). Raw subscriptions (rclpy gives the CDR bytes, no deserialization) to every topic of
 :mod:`insgps_ros.nodes.topics`, written as they arrive with the receive time as log time, through
-rosbags (MCAP by default; sqlite3 on request). Message definitions come from the project's
-typestore, so other tools (rosbags, ros2 bag, Foxglove) read the custom messages. On SIGINT /
-SIGTERM the bag is closed properly (metadata.yaml written). Counts per topic go to stdout at the
-end. (The bags issue extends recording: splits, kill-safe flushing, replay.)
+:class:`insgps_ros.io.bags.BagRecorder` (MCAP by default; flushed every second, so even a killed
+recorder leaves a readable bag). Message definitions come from the project's typestore, so other
+tools (rosbags, ros2 bag, Foxglove) read the custom messages. On SIGINT / SIGTERM the bag is closed
+properly (metadata.yaml written). Counts per topic go to stdout at the end.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -30,43 +29,6 @@ QOS_OF = {
 }
 
 
-class BagWriter:
-    """rosbags Writer behind ``write(topic, msgtype, data, log_time_ns)``; thread-safe."""
-
-    def __init__(self, path: Path, storage: str = "mcap") -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
-        from insgps_ros.io.bags.typestore import typestore
-
-        if path.exists():
-            raise FileExistsError(f"{path}: bag exists already (give another --record path)")
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        self._writer = Writer(path, version=9, storage_plugin=plugin)
-        self._writer.open()
-        self._store = typestore()
-        self._connections: dict[str, Any] = {}
-        self._lock = threading.Lock()
-        self._closed = False
-        self.counts: dict[str, int] = {}
-
-    def write(self, topic: str, msgtype: str, data: bytes, log_time_ns: int) -> None:
-        with self._lock:
-            if self._closed:
-                return
-            conn = self._connections.get(topic)
-            if conn is None:
-                conn = self._writer.add_connection(topic, msgtype, typestore=self._store)
-                self._connections[topic] = conn
-            self._writer.write(conn, log_time_ns, bytes(data))
-            self.counts[topic] = self.counts.get(topic, 0) + 1
-
-    def close(self) -> None:
-        with self._lock:
-            if not self._closed:
-                self._closed = True
-                self._writer.close()
-
-
 def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -80,21 +42,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     parser.add_argument("--topics", nargs="*", default=sorted(topics.TYPES), help="topics (default: all)")
     args, ros_args = parser.parse_known_args(argv)
+    from insgps_ros.io.bags import BagError, BagRecorder, RecorderSettings, TopicQos
+
     try:
-        writer = BagWriter(args.out, args.storage)
-    except (OSError, ValueError) as err:
+        writer = BagRecorder(args.out, RecorderSettings(storage=args.storage))
+    except (BagError, OSError) as err:
         print(f"recorder: {err}", file=sys.stderr)
         return 2
+    counts: dict[str, int] = {}
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
     node: Any = Node("recorder")
     for topic in args.topics:
         msgtype = topics.TYPES[topic]
         cls = message_class(msgtype)
+        profile = QOS_OF.get(topic, qos.EVENTS)
+        writer.declare(
+            topic,
+            msgtype,
+            TopicQos(reliable=True, transient_local=profile is qos.LATCHED, depth=int(profile.depth)),
+        )
 
         def callback(data: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
             writer.write(topic, msgtype, data, time.time_ns())
+            counts[topic] = counts.get(topic, 0) + 1
 
-        node.create_subscription(cls, topic, callback, QOS_OF.get(topic, qos.EVENTS), raw=True)
+        node.create_subscription(cls, topic, callback, profile, raw=True)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -107,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"recorder: bag closed in {time.monotonic() - t_close:.1f} s", file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()  # type: ignore[attr-defined]
-    print(json.dumps({"bag": str(args.out), "messages": writer.counts}), flush=True)
+    print(json.dumps({"bag": str(args.out), "messages": counts}), flush=True)
     return 0
 
 

@@ -71,6 +71,7 @@ def solution_of(
         vel_e,
         q_e_b,
         cov[:, : ix.ATT.stop, : ix.ATT.stop],
+        np.arange(n, dtype=np.int64),
     )
 
 
