@@ -31,12 +31,10 @@ from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, spp_solutions
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.solutions import cov_enu
-from insgps_ros.nav.gnss.types import GnssSystem
 from insgps_ros.params.gnss import load_gnss_settings
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "static_pair"
 COMMAND_RUNS = 3
-GPS_ONLY = (GnssSystem.GPS,)           # what the solvers use (and insgps gnss reads)
 BASE_ECEF = "-3817681.1213,3562839.4311,3650159.1593"    # base_position.txt in ECEF (m)
 
 
@@ -80,26 +78,17 @@ def _coverage(errors_l: np.ndarray, sigmas_l: np.ndarray, prefix: str) -> dict[s
     return out
 
 
-def run() -> dict[str, Any]:
-    if not DATA.is_dir():
-        raise FileNotFoundError(f"{DATA} is absent")
-    settings = load_gnss_settings()
-    nav = read_nav_file(DATA / "base.nav")
-    assert nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None
-    iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
-    store = EphemerisStore(settings.ephemeris, nav.ephemerides)
-    base, rover = _reference("base_position.txt"), _reference("rover_position.txt")
+def _solution_figures(settings: Any, store: EphemerisStore, iono: KlobucharCoefficients, base: np.ndarray,
+                      rover: np.ndarray, tag: str) -> dict[str, Any]:
+    """SPP of both receivers, DGPS and DD-Doppler velocity with ``settings``; keys start with ``tag``."""
+    systems = tuple(s.system for s in settings.solver.systems())
     lat, lon, _ = earth.ecef_to_geodetic(rover)
     r_l_e = earth.dcm_e_l(lat, lon).T
-    figures: dict[str, Any] = {"baseline_reference_m": round(float(np.linalg.norm(rover - base)), 4)}
-    header = read_obs_header(DATA / "base.obs").approx_position_e_m
-    if header is not None:
-        figures["base_header_minus_reference_m"] = round(float(np.linalg.norm(header - base)), 3)
-
+    figures: dict[str, Any] = {"systems": "+".join(s.name for s in systems)}
     for name, truth in (("base", base), ("rover", rover)):
         t0 = time.perf_counter()
         stats = PipelineStats()
-        sols = list(spp_solutions(read_obs(DATA / f"{name}.obs", systems=GPS_ONLY), store, settings.solver,
+        sols = list(spp_solutions(read_obs(DATA / f"{name}.obs", systems=systems), store, settings.solver,
                                   iono, stats))
         rot = earth.dcm_e_l(*earth.ecef_to_geodetic(truth)[:2]).T
         pos = np.array([rot @ (s.pos_e - truth) for s in sols])
@@ -116,8 +105,8 @@ def run() -> dict[str, Any]:
 
     t0 = time.perf_counter()
     stats = PipelineStats()
-    sols = list(dgps_solutions(read_obs(DATA / "rover.obs", systems=GPS_ONLY),
-                               read_obs(DATA / "base.obs", systems=GPS_ONLY), base, store,
+    sols = list(dgps_solutions(read_obs(DATA / "rover.obs", systems=systems),
+                               read_obs(DATA / "base.obs", systems=systems), base, store,
                                settings.solver, settings.dd, iono, stats))
     dgps = [s for s in sols if s.dgps is not None]
     pos = np.array([r_l_e @ (s.pos_e - rover) for s in dgps])
@@ -154,6 +143,27 @@ def run() -> dict[str, Any]:
                                           if s.dd_velocity is not None)
     figures["dgps_seconds"] = round(time.perf_counter() - t0, 2)
 
+    return {tag + k: v for k, v in figures.items()}
+
+
+def run() -> dict[str, Any]:
+    if not DATA.is_dir():
+        raise FileNotFoundError(f"{DATA} is absent")
+    settings = load_gnss_settings()
+    nav = read_nav_file(DATA / "base.nav")
+    assert nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None
+    iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
+    store = EphemerisStore(settings.ephemeris, nav.all_ephemerides)
+    base, rover = _reference("base_position.txt"), _reference("rover_position.txt")
+    figures: dict[str, Any] = {"baseline_reference_m": round(float(np.linalg.norm(rover - base)), 4)}
+    header = read_obs_header(DATA / "base.obs").approx_position_e_m
+    if header is not None:
+        figures["base_header_minus_reference_m"] = round(float(np.linalg.norm(header - base)), 3)
+
+    figures.update(_solution_figures(settings, store, iono, base, rover, ""))
+    gps_only = load_gnss_settings(overrides={"systems": "G"})
+    figures.update(_solution_figures(gps_only, store, iono, base, rover, "gps_only_"))
+
     with tempfile.TemporaryDirectory() as tmp:
         common = ["gnss", "--remote", str(DATA / "rover.obs"), "--nav", str(DATA / "base.nav")]
         wall, cpu = command_seconds([*common, "--master", str(DATA / "base.obs"),
@@ -161,6 +171,13 @@ def run() -> dict[str, Any]:
         figures["command_dgps_wall_s"], figures["command_dgps_cpu_s"] = wall, cpu
         wall, cpu = command_seconds([*common, "--out", os.path.join(tmp, "s.csv")])
         figures["command_spp_wall_s"], figures["command_spp_cpu_s"] = wall, cpu
+        gps_yaml = Path(tmp) / "gnss_gps_only.yaml"
+        shipped = (Path(__file__).resolve().parents[1] / "config" / "gnss.yaml").read_text()
+        gps_yaml.write_text(shipped.replace('systems: "G,E,C"', 'systems: "G"'))
+        wall, cpu = command_seconds([*common, "--master", str(DATA / "base.obs"),
+                                     f"--master-position={BASE_ECEF}", "--config", str(gps_yaml),
+                                     "--out", os.path.join(tmp, "g.csv")])
+        figures["command_dgps_gps_only_wall_s"], figures["command_dgps_gps_only_cpu_s"] = wall, cpu
         wall, cpu = command_seconds(["--help"])
         figures["command_startup_wall_s"], figures["command_startup_cpu_s"] = wall, cpu
     return figures

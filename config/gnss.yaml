@@ -10,18 +10,25 @@
 # static_pair: the a-posteriori variance factors are printed there).
 gnss:
   ros__parameters:
-    signal: "1C"                          # RINEX 3 code without type letter: GPS L1 C/A
+    # constellations of SPP, DGPS and the filter's double differences (G GPS, E Galileo, C BeiDou;
+    # comma-separated), each with its signal (RINEX 3 code without the type letter): one receiver
+    # clock per system in SPP, one reference satellite per system in the double differences
+    systems: "G,E,C"
+    signal: "1C"                          # GPS L1 C/A
+    signal_galileo: "1C"                  # Galileo E1 (I/NAV ephemerides, BGD(E1,E5b))
+    signal_beidou: "2I"                   # BeiDou B1I (D1/D2 ephemerides, TGD1)
     elevation_mask_deg: 10.0
     # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver.
     # Double differences: receiver noise and multipath (a-posteriori variance factor ~1 on the
     # static pair). SPP: the same plus what the broadcast clock/orbit, Klobuchar and troposphere
     # models leave (larger, or the chi-square test would exclude good satellites).
-    # DD: 0.1 m fits the DD residuals (a-posteriori variance factor 0.9) but 9 % of the static
-    # pair's north errors fell outside 2 sigma (multipath correlated in time and between the
-    # close antennas): 0.12 m covers 95 % (variance factor 0.63). Scaling both terms changes the
-    # covariance only, not the DGPS estimate.
-    pseudorange_sigma_floor_m: 0.12
-    pseudorange_sigma_elevation_m: 0.12
+    # DD: 0.1 m fits the DD residuals (a-posteriori variance factor 0.9 with GPS alone) but left
+    # 9 % of the static pair's GPS north errors outside 2 sigma, and with GPS+Galileo+BeiDou 15 %
+    # of the east errors: those carry a 0.13 m mean (in RTKLIB's solutions too: the reference
+    # coordinates, or multipath common to the 1 m baseline). 0.15 m covers 95 %. Scaling both
+    # terms changes the covariance, not the DGPS estimate.
+    pseudorange_sigma_floor_m: 0.15
+    pseudorange_sigma_elevation_m: 0.15
     spp_pseudorange_sigma_floor_m: 0.2
     spp_pseudorange_sigma_elevation_m: 0.2
     # SPP error budget beyond the receiver, per satellite, added in variance (RTKLIB's pntpos
@@ -32,6 +39,8 @@ gnss:
     # RMS error today about 0.6 m (Montenbruck et al. 2015); the URA (2.0-2.4 m nominal) is a bound
     # and counts only where it says worse.
     spp_broadcast_sigma_m: 0.6
+    spp_broadcast_sigma_galileo_m: 0.3     # Galileo SISRE ~0.3 m (Montenbruck et al. 2015, since improved)
+    spp_broadcast_sigma_beidou_m: 1.0      # BeiDou SISRE 0.5-1.5 m (BDS-2 GEO/IGSO worst)
     spp_ura_scale: 0.25
     # ionosphere: with the day's broadcast Klobuchar coefficients, fraction x the modelled slant
     # delay (Klobuchar removes about half); without them (config defaults) vertical sigma x the
@@ -40,6 +49,10 @@ gnss:
     # (15 %); IS-GPS-200's nominal is 50 %; 0.3 between the two.
     spp_ionosphere_residual_fraction: 0.3
     spp_ionosphere_vertical_sigma_without_broadcast_m: 3.0
+    # the ionosphere error is one smooth field: correlation exp(-d / L) between the pierce points
+    # of two satellites d apart on the 350 km shell (scales of the mid-latitude ionosphere:
+    # ~1000-2000 km); 0 treats satellites as independent (more satellites, smaller sigma)
+    spp_ionosphere_correlation_km: 1000.0
     # troposphere left by Saastamoinen: fraction x the modelled slant delay (~0.1 of 2.3 m zenith)
     spp_troposphere_residual_fraction: 0.1
     range_rate_sigma_floor_mps: 0.005

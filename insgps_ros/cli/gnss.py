@@ -47,7 +47,9 @@ def ecef_triplet(text: str) -> tuple[float, float, float]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--remote", required=True, type=Path, help="remote (vehicle) observations")
-    parser.add_argument("--nav", required=True, type=Path, help="broadcast navigation (GPS ephemerides)")
+    parser.add_argument("--nav", required=True, type=Path, action="append",
+                        help="broadcast navigation: RINEX nav or a receiver log; may be given several "
+                             "times (one file per system, or mixed)")
     parser.add_argument("--master", type=Path, help="master (base) observations, for DGPS")
     parser.add_argument("--master-position", type=ecef_triplet, metavar="X,Y,Z",
                         help="master ECEF position in metres (default: the master file's header position)")

@@ -31,7 +31,7 @@ from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.pipeline import EpochSolution, PipelineStats, dgps_solutions, spp_solutions
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.solutions import cov_enu
-from insgps_ros.nav.gnss.types import FloatArray, GnssSystem, GpsEphemeris, ReceiverRole
+from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris, ReceiverRole
 from insgps_ros.params.gnss import GnssSettings
 
 log = logging.getLogger(__name__)
@@ -45,22 +45,31 @@ MASTER_HEADER_WARN_M = 100.0
 
 @dataclass(frozen=True)
 class Broadcast:
-    """GPS ephemerides and Klobuchar coefficients of a navigation file (or log)."""
+    """Ephemerides (GPS, Galileo, BeiDou) and Klobuchar coefficients of navigation files or logs."""
 
     ephemerides: list[GpsEphemeris]
     iono: KlobucharCoefficients
     iono_source: str
 
 
-def load_broadcast(path: Path, default_iono: KlobucharCoefficients) -> Broadcast:
-    """Ephemerides of a RINEX navigation file or receiver log; its Klobuchar set, else the default."""
-    if gnss_files.sniff_format(path) == "rinex_nav":
-        nav = read_nav_file(path)
-        if nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None:
-            return Broadcast(nav.ephemerides, KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta),
-                             str(path))
-        return Broadcast(nav.ephemerides, default_iono, "config (the file has none)")
-    return Broadcast(gnss_files.load_gps_ephemerides(path), default_iono, "config (logs carry none)")
+def load_broadcast(paths: Path | Sequence[Path], default_iono: KlobucharCoefficients) -> Broadcast:
+    """Ephemerides of RINEX navigation files or receiver logs (one per system or mixed); the
+    Klobuchar set of the first file that has one, else the default."""
+    ephemerides: list[GpsEphemeris] = []
+    iono: KlobucharCoefficients | None = None
+    source = "config (logs carry none)"
+    for path in [paths] if isinstance(paths, Path) else list(paths):
+        if gnss_files.sniff_format(path) == "rinex_nav":
+            nav = read_nav_file(path)
+            ephemerides += nav.all_ephemerides
+            if iono is None and nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None:
+                iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
+                source = str(path)
+            elif iono is None:
+                source = "config (the file has none)"
+        else:
+            ephemerides += gnss_files.load_gps_ephemerides(path)
+    return Broadcast(ephemerides, default_iono if iono is None else iono, source)
 
 
 @dataclass
@@ -117,7 +126,7 @@ def master_position(master: Path, given_e: Sequence[float] | None) -> tuple[Floa
     return pos, "given", warnings
 
 
-def solve_gnss(settings: GnssSettings, remote: Path, nav: Path, master: Path | None = None,
+def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path], master: Path | None = None,
                master_pos_e: Sequence[float] | None = None, mode: Mode | None = None) -> GnssResult:
     """SPP (no master) or DGPS with DD-Doppler velocity over whole files; rows for every epoch solved."""
     mode = mode or ("dgps" if master is not None else "spp")
@@ -125,14 +134,16 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path, master: Path | N
         raise DataError("DGPS needs master (base) observations")
     if master_pos_e is not None and master is None:
         raise DataError("a master position was given without master observations")
-    broadcast = load_broadcast(nav, settings.solver.klobuchar_default)
+    navs = [nav] if isinstance(nav, Path) else list(nav)
+    nav_names = ", ".join(map(str, navs))
+    broadcast = load_broadcast(navs, settings.solver.klobuchar_default)
     store = EphemerisStore(settings.ephemeris, broadcast.ephemerides)
-    if len(store) == 0:
-        raise DataError(f"{nav}: no usable GPS ephemeris")
-    systems = (GnssSystem.GPS,)         # what the solvers use
+    systems = tuple(s.system for s in settings.solver.systems())     # what the solvers use
+    if not any(system in systems for system, _ in store.satellites):
+        raise DataError(f"{nav_names}: no usable {'/'.join(s.name for s in systems)} ephemeris")
     remote_epochs = gnss_files.load_observation_epochs(remote, ReceiverRole.REMOTE, "remote", systems)
     stats = PipelineStats()
-    comments = [f"insgps gnss --mode {mode}: remote {remote}, nav {nav}"]
+    comments = [f"insgps gnss --mode {mode}: remote {remote}, nav {nav_names}"]
     master_pos: FloatArray | None = None
     source = ""
     warnings: list[str] = []

@@ -15,6 +15,7 @@ from insgps_ros.nav.gnss.double_difference import DdConfig
 from insgps_ros.nav.gnss.ephemeris import SelectionPolicy
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, StandardAtmosphere
 from insgps_ros.nav.gnss.solutions import SolverConfig
+from insgps_ros.nav.gnss.types import GnssSystem, SystemSignal
 from insgps_ros.params.files import config_path
 from insgps_ros.params.spec import Params, ParamSpec, load_node
 
@@ -29,18 +30,24 @@ def _f(
 
 
 SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("systems", str, "", "constellations the solvers use: letters G, E, C, comma-separated"),
     ParamSpec("signal", str, "", "GPS signal code (RINEX 3 without type letter)", choices=("1C",)),
+    ParamSpec("signal_galileo", str, "", "Galileo signal code", choices=("1C", "1X", "1B")),
+    ParamSpec("signal_beidou", str, "", "BeiDou signal code", choices=("2I", "2X")),
     _f("elevation_mask_deg", "deg", "elevation mask", 0.0, 60.0),
     _f("pseudorange_sigma_floor_m", "m", "DD: pseudorange sigma floor per receiver", 0.0, 100.0),
     _f("pseudorange_sigma_elevation_m", "m", "DD: pseudorange sigma / sin(el) term", 0.0, 100.0),
     _f("spp_pseudorange_sigma_floor_m", "m", "SPP: pseudorange sigma floor", 0.0, 100.0),
     _f("spp_pseudorange_sigma_elevation_m", "m", "SPP: pseudorange sigma / sin(el) term", 0.0, 100.0),
-    _f("spp_broadcast_sigma_m", "m", "SPP: broadcast orbit + clock error sigma", 0.0, 100.0),
+    _f("spp_broadcast_sigma_m", "m", "SPP: GPS broadcast orbit + clock error sigma", 0.0, 100.0),
+    _f("spp_broadcast_sigma_galileo_m", "m", "SPP: Galileo broadcast orbit + clock error sigma", 0.0, 100.0),
+    _f("spp_broadcast_sigma_beidou_m", "m", "SPP: BeiDou broadcast orbit + clock error sigma", 0.0, 100.0),
     _f("spp_ura_scale", "", "SPP: broadcast sigma at least this times the URA", 0.0, 10.0),
     _f("spp_ionosphere_residual_fraction", "", "SPP: ionosphere model error / modelled delay", 0.0, 2.0),
     _f("spp_ionosphere_vertical_sigma_without_broadcast_m", "m",
        "SPP: vertical ionosphere sigma without broadcast coefficients", 0.0, 100.0),
     _f("spp_troposphere_residual_fraction", "", "SPP: troposphere model error / modelled delay", 0.0, 2.0),
+    _f("spp_ionosphere_correlation_km", "km", "SPP: correlation length of the ionosphere error", 0.0, 1e5),
     _f("range_rate_sigma_floor_mps", "m/s", "Doppler range-rate sigma floor", 0.0, 10.0),
     _f("range_rate_sigma_elevation_mps", "m/s", "Doppler range-rate sigma / sin(el) term", 0.0, 10.0),
     ParamSpec("max_iterations", int, "", "least-squares iterations", 1, 100),
@@ -73,7 +80,23 @@ class GnssSettings:
     ephemeris: SelectionPolicy
 
 
+_SYSTEM_LETTERS = {"G": GnssSystem.GPS, "E": GnssSystem.GALILEO, "C": GnssSystem.BEIDOU}
+
+
+def _constellations(p: Params) -> tuple[SystemSignal, ...]:
+    letters = [x.strip() for x in p.text("systems").split(",") if x.strip()]
+    bad = [x for x in letters if x not in _SYSTEM_LETTERS]
+    if bad or not letters or len(set(letters)) != len(letters):
+        raise p.error("systems", f"value {p.text('systems')!r} not allowed; expected distinct letters of "
+                      "G (GPS), E (Galileo), C (BeiDou), comma-separated")
+    signal = {"G": p.text("signal"), "E": p.text("signal_galileo"), "C": p.text("signal_beidou")}
+    sigma = {"G": p.number("spp_broadcast_sigma_m"), "E": p.number("spp_broadcast_sigma_galileo_m"),
+             "C": p.number("spp_broadcast_sigma_beidou_m")}
+    return tuple(SystemSignal(_SYSTEM_LETTERS[x], signal[x], sigma[x]) for x in letters)
+
+
 def build(p: Params) -> GnssSettings:
+    constellations = _constellations(p)
     atmosphere = StandardAtmosphere(
         p.number("pressure_sea_level_hpa"),
         p.number("temperature_sea_level_degc"),
@@ -103,6 +126,8 @@ def build(p: Params) -> GnssSettings:
         ionosphere_residual_fraction=p.number("spp_ionosphere_residual_fraction"),
         ionosphere_vertical_sigma_without_broadcast_m=p.number("spp_ionosphere_vertical_sigma_without_broadcast_m"),
         troposphere_residual_fraction=p.number("spp_troposphere_residual_fraction"),
+        ionosphere_correlation_m=1e3 * p.number("spp_ionosphere_correlation_km"),
+        constellations=constellations,
     )
     dd = DdConfig(
         elevation_mask_rad=solver.elevation_mask_rad,
@@ -116,6 +141,7 @@ def build(p: Params) -> GnssSettings:
         apply_troposphere=p.flag("dd_apply_troposphere"),
         atmosphere=atmosphere,
         signal=p.text("signal"),
+        constellations=constellations,
     )
     policy = SelectionPolicy(
         use_unhealthy=p.flag("use_unhealthy"),

@@ -45,7 +45,6 @@ Loosely coupled: a receiver's antenna position and velocity with their covarianc
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,7 +57,7 @@ from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.config import FilterConfig
 from insgps_ros.nav.filter.kalman import MeasurementSet
 from insgps_ros.nav.gnss import observables, signals
-from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
+from insgps_ros.nav.gnss.double_difference import DdSet, DoubleDifferenceEpoch
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.propagation import (
     KlobucharCoefficients,
@@ -105,12 +104,9 @@ def antenna(state: StrapdownState, lever_arm_b: FloatArray, omega_ib_b: FloatArr
     return Antenna(state.pos_e + arm_e, state.vel_e + rot_e, d_pos, d_vel)
 
 
-def _dd_faults(ref: int, prns: Sequence[int]) -> tuple[FloatArray, tuple[str, ...]]:
-    sats = (ref, *prns)
-    f = np.zeros((len(prns), len(sats)))
-    f[:, 0] = -1.0
-    f[np.arange(len(prns)), np.arange(1, len(sats))] = 1.0
-    return f, tuple(f"G{p:02d}" for p in sats)
+def _dd_faults(dd: DdSet) -> tuple[FloatArray, tuple[str, ...]]:
+    """Satellite -> DD row fault map: the differencing matrix, one reference per system."""
+    return dd.differencing(), dd.satellites
 
 
 def dd_pseudorange(
@@ -119,8 +115,8 @@ def dd_pseudorange(
     """DD pseudorange innovations (eqs. 5.14, 5.18) at the antenna."""
     pr = dd.pseudorange
     pred, h_pos = dd.predict_pseudorange(ant.pos_e)
-    faults, sources = _dd_faults(pr.ref_prn, pr.prns)
-    labels = tuple(f"G{p:02d}-G{pr.ref_prn:02d}" for p in pr.prns)
+    faults, sources = _dd_faults(pr)
+    labels = tuple(f"{p}-{ref}" for p, ref in zip(pr.prns, pr.row_refs, strict=True))
     return MeasurementSet(
         "dd_pseudorange",
         gps_ns,
@@ -142,8 +138,8 @@ def dd_range_rate(
     if rr is None or len(rr) == 0:
         return None
     pred, h_pos, h_vel = dd.predict_range_rate(ant.pos_e, ant.vel_e)
-    faults, sources = _dd_faults(rr.ref_prn, rr.prns)
-    labels = tuple(f"G{p:02d}-G{rr.ref_prn:02d}" for p in rr.prns)
+    faults, sources = _dd_faults(rr)
+    labels = tuple(f"{p}-{ref}" for p, ref in zip(rr.prns, rr.row_refs, strict=True))
     h = -(h_pos @ ant.d_pos + h_vel @ ant.d_vel)
     return MeasurementSet(
         "dd_range_rate",

@@ -400,6 +400,24 @@ def klobuchar_delays(coeffs: KlobucharCoefficients, lat_rad: float, lon_rad: flo
     return np.where(elevation_rad > 0.0, SPEED_OF_LIGHT_MPS * delay_s, 0.0)
 
 
+IONOSPHERE_SHELL_HEIGHT_M = 350.0e3        # Klobuchar's shell (IS-GPS-200 figure 20-4)
+
+
+def pierce_point_distances_m(lat_rad: float, lon_rad: float, elevation_rad: FloatArray,
+                             azimuth_rad: FloatArray) -> FloatArray:
+    """(n, n) distances between the ionospheric pierce points of n satellites on Klobuchar's
+    350 km shell (its earth-centred angle approximation, IS-GPS-200 figure 20-4)."""
+    el_sc = np.maximum(elevation_rad, 0.0) / math.pi
+    psi = 0.0137 / (el_sc + 0.11) - 0.022                              # semicircles
+    phi = np.clip(lat_rad / math.pi + psi * np.cos(azimuth_rad), -0.416, 0.416) * math.pi
+    lam = lon_rad + psi * np.sin(azimuth_rad) / np.cos(phi) * math.pi
+    dphi = phi[:, None] - phi[None, :]
+    dlam = lam[:, None] - lam[None, :]
+    hav = np.sin(dphi / 2) ** 2 + np.cos(phi)[:, None] * np.cos(phi)[None, :] * np.sin(dlam / 2) ** 2
+    angle = 2.0 * np.arcsin(np.sqrt(np.clip(hav, 0.0, 1.0)))
+    return np.asarray(angle * (earth.A_M + IONOSPHERE_SHELL_HEIGHT_M), dtype=np.float64)
+
+
 def klobuchar_obliquity(elevation_rad: FloatArray) -> FloatArray:
     """Slant/vertical factor of the ionospheric delay, F = 1 + 16 (0.53 - E)^3 with E the elevation
     in semicircles (IS-GPS-200 figure 20-4)."""
@@ -472,7 +490,7 @@ class Transmissions:
     (satellite keys of the caller).
     """
 
-    keys: tuple[int, ...]
+    keys: tuple[str, ...]
     states: SatelliteStates
     ura_m: FloatArray
 
@@ -497,7 +515,7 @@ def pseudorange_plausible(pseudorange_m: float) -> bool:
     return math.isfinite(pseudorange_m) and PSEUDORANGE_MIN_M < pseudorange_m < PSEUDORANGE_MAX_M
 
 
-def transmissions_from_pseudoranges(keys: Sequence[int], ephemerides: Sequence[GpsEphemeris],
+def transmissions_from_pseudoranges(keys: Sequence[str], ephemerides: Sequence[GpsEphemeris],
                                     rx_tag_ns: int | IntArray,
                                     pseudoranges_m: Sequence[float]) -> Transmissions:
     """:func:`propagation.path_from_pseudorange` for every satellite (transmission part only):

@@ -50,6 +50,8 @@ from insgps_ros.nav.gnss.types import (
     GnssSystem,
     ObservationEpoch,
     SignalObservation,
+    SystemSignal,
+    sat_key,
 )
 from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS
 
@@ -71,6 +73,10 @@ class DdConfig:
     apply_troposphere: bool
     atmosphere: StandardAtmosphere
     signal: str = "1C"
+    constellations: tuple[SystemSignal, ...] = ()   # empty: GPS with ``signal``
+
+    def systems(self) -> tuple[SystemSignal, ...]:
+        return self.constellations or (SystemSignal(GnssSystem.GPS, self.signal),)
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,20 +148,47 @@ def pair_epochs(remote: Iterable[ObservationEpoch], master: Iterable[Observation
             yield EpochPair(rem, mas)
 
 
+def system_of(sat: str) -> str:
+    """The system letter of a satellite key ('G05' -> 'G')."""
+    return sat[0]
+
+
 @dataclass(frozen=True, slots=True)
 class DdSet:
-    """One kind of double difference at one epoch: rows in ``prns`` order against ``ref_prn``."""
+    """One kind of double difference at one epoch, one reference satellite per system.
+
+    Row i is SD(prns[i]) - SD(row_refs[i]); rows are grouped by system in the order of ``refs``
+    (system letter -> reference), satellites sorted within a system. ``ref_prn`` is the first
+    system's reference (the only one for a single-system set). Keys are satellite ids ("G05").
+    """
 
     kind: str                       # "pseudorange" (m) or "range_rate" (m/s)
-    ref_prn: int
-    prns: tuple[int, ...]
+    ref_prn: str
+    prns: tuple[str, ...]
     values: FloatArray              # observed DDs
     cov: FloatArray                 # full covariance (n x n)
-    sd_variances: dict[int, float]  # single-difference variance per satellite incl. ref
-    sd_values: dict[int, float]     # single differences (remote - master) incl. ref
+    sd_variances: dict[str, float]  # single-difference variance per satellite incl. refs
+    sd_values: dict[str, float]     # single differences (remote - master) incl. refs
+    refs: dict[str, str] = field(default_factory=dict)
+    row_refs: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.prns)
+
+    @property
+    def satellites(self) -> tuple[str, ...]:
+        """The references then the rows' satellites: the columns of :meth:`differencing`."""
+        return (*self.refs.values(), *self.prns)
+
+    def differencing(self) -> FloatArray:
+        """D (rows x satellites): single differences (``satellites`` order) -> these DDs."""
+        sats = self.satellites
+        col = {p: i for i, p in enumerate(sats)}
+        d = np.zeros((len(self.prns), len(sats)))
+        for r, (p, ref) in enumerate(zip(self.prns, self.row_refs, strict=True)):
+            d[r, col[p]] = 1.0
+            d[r, col[ref]] = -1.0
+        return d
 
 
 def differencing_matrix(n_sats: int, ref_index: int) -> FloatArray:
@@ -168,63 +201,95 @@ def differencing_matrix(n_sats: int, ref_index: int) -> FloatArray:
     return d
 
 
-def build_dd_set(kind: str, ref_prn: int, sd_values: dict[int, float],
-                 sd_variances: dict[int, float]) -> DdSet:
-    """Form DDs and their full covariance D diag(sd var) D^T from single differences."""
-    if ref_prn not in sd_values:
-        raise NavError(f"{kind}: reference satellite G{ref_prn:02d} has no single difference")
-    prns = [ref_prn, *sorted(p for p in sd_values if p != ref_prn)]
-    sd = np.array([sd_values[p] for p in prns])
-    var = np.array([sd_variances[p] for p in prns])
-    d = differencing_matrix(len(prns), 0)
-    return DdSet(kind, ref_prn, tuple(prns[1:]), d @ sd, (d * var) @ d.T,
-                 {p: sd_variances[p] for p in prns}, {p: sd_values[p] for p in prns})
+def build_dd_set(kind: str, refs: str | dict[str, str], sd_values: dict[str, float],
+                 sd_variances: dict[str, float]) -> DdSet:
+    """Form DDs and their full covariance D diag(sd var) D^T from single differences.
 
-
-def change_reference(dd: DdSet, new_ref: int) -> DdSet:
-    """Re-express a DD set against another reference satellite (exact, no jump).
-
-    DD'^j = DD^j - DD^new (j != new), DD'^old = -DD^new; Cov' = T Cov T^T for the same linear map.
+    ``refs``: one reference per system (letter -> satellite), or a single reference. Satellites
+    of a system without a reference, and systems with a reference only, give no row.
     """
-    if new_ref == dd.ref_prn:
+    ref_map = {system_of(refs): refs} if isinstance(refs, str) else dict(refs)
+    for ref in ref_map.values():
+        if ref not in sd_values:
+            raise NavError(f"{kind}: reference satellite {ref} has no single difference")
+    prns: list[str] = []
+    row_refs: list[str] = []
+    for letter, ref in ref_map.items():
+        mine = sorted(p for p in sd_values if system_of(p) == letter and p != ref)
+        prns += mine
+        row_refs += [ref] * len(mine)
+    out = DdSet(kind, next(iter(ref_map.values())), tuple(prns), np.zeros(len(prns)), np.zeros((0, 0)),
+                {}, {}, ref_map, tuple(row_refs))
+    sats = out.satellites
+    d = out.differencing()
+    sd = np.array([sd_values[p] for p in sats])
+    var = np.array([sd_variances[p] for p in sats])
+    return DdSet(kind, out.ref_prn, out.prns, d @ sd, (d * var) @ d.T, {p: sd_variances[p] for p in sats},
+                 {p: sd_values[p] for p in sats}, ref_map, out.row_refs)
+
+
+def change_reference(dd: DdSet, new_ref: str) -> DdSet:
+    """Re-express a DD set with ``new_ref`` as its system's reference (exact, no jump).
+
+    Rows of that system: DD'^j = DD^j - DD^new (j != new), DD'^old = -DD^new; other rows as they
+    were; Cov' = T Cov T^T for the same linear map.
+    """
+    letter = system_of(new_ref)
+    old_ref = dd.refs.get(letter)
+    if old_ref == new_ref:
         return dd
-    if new_ref not in dd.prns:
-        raise NavError(f"{dd.kind}: G{new_ref:02d} is not in the DD set (reference G{dd.ref_prn:02d})")
-    new_prns = tuple(sorted([p for p in dd.prns if p != new_ref] + [dd.ref_prn]))
+    if new_ref not in dd.prns or old_ref is None:
+        raise NavError(f"{dd.kind}: {new_ref} is not in the DD set (references {dd.refs})")
+    refs = {**dd.refs, letter: new_ref}
+    shape = build_dd_set(dd.kind, refs, {p: 0.0 for p in dd.sd_values}, {p: 1.0 for p in dd.sd_values})
     k = dd.prns.index(new_ref)
-    t = np.zeros((len(new_prns), len(dd.prns)))
-    for r, p in enumerate(new_prns):
-        if p != dd.ref_prn:
+    t = np.zeros((len(shape.prns), len(dd.prns)))
+    for r, (p, ref) in enumerate(zip(shape.prns, shape.row_refs, strict=True)):
+        if ref != new_ref:                      # another system: the same row
+            t[r, dd.prns.index(p)] = 1.0
+            continue
+        if p != old_ref:
             t[r, dd.prns.index(p)] = 1.0
         t[r, k] -= 1.0
-    return DdSet(dd.kind, new_ref, new_prns, t @ dd.values, t @ dd.cov @ t.T, dict(dd.sd_variances),
-                 dict(dd.sd_values))
+    ref_prn = refs[next(iter(refs))]
+    return DdSet(dd.kind, ref_prn, shape.prns, t @ dd.values, t @ dd.cov @ t.T, dict(dd.sd_variances),
+                 dict(dd.sd_values), refs, shape.row_refs)
 
 
 class ReferenceSelector:
-    """Keeps the reference satellite across epochs (highest; switched only when needed)."""
+    """Keeps one reference satellite per system across epochs (highest; switched only when needed).
+
+    ``current``: system letter -> the reference last chosen.
+    """
 
     def __init__(self, min_elevation_rad: float, switch_margin_rad: float) -> None:
         self.min_elevation_rad = min_elevation_rad
         self.switch_margin_rad = switch_margin_rad
-        self.current: int | None = None
+        self.current: dict[str, str] = {}
         self.switches = 0
 
-    def choose(self, elevations_rad: dict[int, float]) -> int:
+    def choose(self, elevations_rad: dict[str, float]) -> dict[str, str]:
+        """References (letter -> satellite) for the systems with at least two candidates."""
         if not elevations_rad:
             raise NavError("no common satellite to choose a reference from")
-        highest = max(elevations_rad, key=lambda p: elevations_rad[p])
-        cur = self.current
-        keep = (cur is not None and cur in elevations_rad
-                and elevations_rad[cur] >= self.min_elevation_rad
-                and elevations_rad[highest] - elevations_rad[cur] <= self.switch_margin_rad)
-        if not keep:
-            if cur is not None and cur != highest:
-                self.switches += 1
-                log.debug("reference satellite G%s -> G%02d", cur, highest)
-            self.current = highest
-        assert self.current is not None
-        return self.current
+        out: dict[str, str] = {}
+        for letter in dict.fromkeys(system_of(p) for p in elevations_rad):
+            mine = {p: e for p, e in elevations_rad.items() if system_of(p) == letter}
+            if len(mine) < 2:
+                continue
+            highest = max(mine, key=lambda p: mine[p])
+            cur = self.current.get(letter)
+            keep = (cur is not None and cur in mine and mine[cur] >= self.min_elevation_rad
+                    and mine[highest] - mine[cur] <= self.switch_margin_rad)
+            if not keep:
+                if cur is not None and cur != highest:
+                    self.switches += 1
+                    log.debug("reference satellite %s -> %s", cur, highest)
+                self.current[letter] = highest
+            out[letter] = self.current[letter]
+        if not out:
+            raise NavError(f"no system with two common satellites among {sorted(elevations_rad)}")
+        return out
 
 
 @dataclass(frozen=True)
@@ -250,7 +315,7 @@ class DoubleDifferenceEpoch:
 
     gps_ns: int                          # remote time tag
     master_gps_ns: int
-    ref_prn: int
+    ref_prn: str                         # the first system's reference (``pseudorange.refs``: all)
     pseudorange: DdSet
     range_rate: DdSet | None
     remote: ReceiverView
@@ -258,8 +323,8 @@ class DoubleDifferenceEpoch:
     master_pos_e: FloatArray
     master_vel_e: FloatArray
     config: DdConfig
-    excluded: dict[int, str] = field(default_factory=dict)   # PRN -> reason
-    _index: dict[int, int] = field(default_factory=dict, repr=False)
+    excluded: dict[str, str] = field(default_factory=dict)   # satellite -> reason
+    _index: dict[str, int] = field(default_factory=dict, repr=False)
     _day_of_year: float = field(default=math.nan, repr=False)
     _master_range_m: FloatArray | None = field(default=None, repr=False)
     _master_rate_mps: FloatArray | None = field(default=None, repr=False)
@@ -269,15 +334,26 @@ class DoubleDifferenceEpoch:
         self._day_of_year = day_of_year(self.gps_ns, DEFAULT_LEAP_SECONDS)
 
     @property
-    def remote_elevation_rad(self) -> dict[int, float]:
+    def remote_elevation_rad(self) -> dict[str, float]:
         return dict(zip(self.remote.transmissions.keys, self.remote.elevation_rad.tolist(), strict=True))
 
     @property
-    def master_elevation_rad(self) -> dict[int, float]:
+    def master_elevation_rad(self) -> dict[str, float]:
         return dict(zip(self.master.transmissions.keys, self.master.elevation_rad.tolist(), strict=True))
 
-    def _rows(self, prns: Sequence[int]) -> npt.NDArray[np.intp]:
+    def _rows(self, prns: Sequence[str]) -> npt.NDArray[np.intp]:
         return np.array([self._index[p] for p in prns], dtype=np.intp)
+
+    def _pairs(self, dd: DdSet, prns: Sequence[str] | None,
+               ref_prn: str | None) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """Rows of (satellite, reference) for a prediction: the set's rows, or ``prns`` against
+        ``ref_prn`` (default: each satellite's system reference of the set)."""
+        if prns is None and ref_prn is None:
+            sats, refs = dd.prns, dd.row_refs
+        else:
+            sats = tuple(dd.prns if prns is None else prns)
+            refs = tuple(ref_prn if ref_prn is not None else dd.refs[system_of(p)] for p in sats)
+        return self._rows(sats), self._rows(refs)
 
     def _master_sd_range(self) -> FloatArray:
         """Master part of every single difference, with the satellite clock at master transmission."""
@@ -299,62 +375,76 @@ class DoubleDifferenceEpoch:
         return self._master_rate_mps
 
     def predict_pseudorange(self, pos_r_e: FloatArray,
-                            prns: Sequence[int] | None = None, ref_prn: int | None = None
+                            prns: Sequence[str] | None = None, ref_prn: str | None = None
                             ) -> tuple[FloatArray, FloatArray]:
         """(predicted DD pseudoranges (n,), H (n x 3) = d/d r_r) -- eqs. 4.9, 5.14, 5.18.
 
-        Rows follow ``self.pseudorange.prns`` unless ``prns``/``ref_prn`` are given.
+        Rows follow ``self.pseudorange`` (each against its system's reference) unless
+        ``prns``/``ref_prn`` are given.
         """
-        ref = self.pseudorange.ref_prn if ref_prn is None else ref_prn
-        rows = self._rows((ref, *(self.pseudorange.prns if prns is None else prns)))
+        rows, refs = self._pairs(self.pseudorange, prns, ref_prn)
+        both = np.concatenate([rows, refs])
         pos = np.asarray(pos_r_e, dtype=np.float64)
         st = self.remote.transmissions.states
-        geo = batch.geometric_ranges(st.pos_e[rows], pos)
-        value = geo.range_m - SPEED_OF_LIGHT_MPS * st.clock_bias_s[rows]
+        geo = batch.geometric_ranges(st.pos_e[both], pos)
+        value = geo.range_m - SPEED_OF_LIGHT_MPS * st.clock_bias_s[both]
         grad = geo.grad_e
         if self.config.apply_troposphere:
-            tropo, up_e, rate = _tropo(self.remote.elevation_rad[rows], pos, self.config, self._day_of_year)
+            tropo, up_e, rate = _tropo(self.remote.elevation_rad[both], pos, self.config, self._day_of_year)
             value = value + tropo
             grad = grad + rate[:, None] * up_e[None, :]
-        sd = value - self._master_sd_range()[rows]
-        return sd[1:] - sd[0], grad[1:] - grad[0]
+        sd = value - self._master_sd_range()[both]
+        n = len(rows)
+        return sd[:n] - sd[n:], grad[:n] - grad[n:]
 
     def predict_range_rate(self, pos_r_e: FloatArray, vel_r_e: FloatArray,
-                           prns: Sequence[int] | None = None, ref_prn: int | None = None
+                           prns: Sequence[str] | None = None, ref_prn: str | None = None
                            ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(predicted DD range rates, d/d r_r, d/d v_r) -- eqs. 4.10, 5.15, 5.19."""
         if self.range_rate is None:
             raise NavError(f"epoch {self.gps_ns}: no DD Doppler at this epoch")
-        ref = self.range_rate.ref_prn if ref_prn is None else ref_prn
-        rows = self._rows((ref, *(self.range_rate.prns if prns is None else prns)))
+        rows, refs = self._pairs(self.range_rate, prns, ref_prn)
+        both = np.concatenate([rows, refs])
         st = self.remote.transmissions.states
-        rate, d_pos, d_vel = batch.range_rates(st.pos_e[rows], st.vel_e[rows],
+        rate, d_pos, d_vel = batch.range_rates(st.pos_e[both], st.vel_e[both],
                                                np.asarray(pos_r_e, dtype=np.float64),
                                                np.asarray(vel_r_e, dtype=np.float64))
-        sat_clock = SPEED_OF_LIGHT_MPS * (st.clock_drift_sps[rows]
-                                          - self.master.transmissions.states.clock_drift_sps[rows])
-        sd = rate - self._master_sd_rate()[rows] - sat_clock
-        return sd[1:] - sd[0], d_pos[1:] - d_pos[0], d_vel[1:] - d_vel[0]
+        sat_clock = SPEED_OF_LIGHT_MPS * (st.clock_drift_sps[both]
+                                          - self.master.transmissions.states.clock_drift_sps[both])
+        sd = rate - self._master_sd_rate()[both] - sat_clock
+        n = len(rows)
+        return sd[:n] - sd[n:], d_pos[:n] - d_pos[n:], d_vel[:n] - d_vel[n:]
 
-    def without(self, prn: int, reason: str, selector_ref: int | None = None) -> DoubleDifferenceEpoch:
-        """The same epoch with one satellite removed (a new reference if it was the reference)."""
+    def without(self, prn: str, reason: str,
+                selector_refs: dict[str, str] | None = None) -> DoubleDifferenceEpoch:
+        """The same epoch with one satellite removed (a new reference for its system if it was
+        the reference: the selector's choice when given, else the highest)."""
+        letter = system_of(prn)
         pr_sd = {p: v for p, v in self.pseudorange.sd_values.items() if p != prn}
-        if len(pr_sd) < 2:
-            raise NavError(f"epoch {self.gps_ns}: removing G{prn:02d} leaves no double difference")
-        ref = self.ref_prn
-        if prn == ref:
-            ref = selector_ref if selector_ref in pr_sd else max(
-                pr_sd, key=lambda p: float(self.remote.elevation_rad[self._index[p]]))
-        pr = build_dd_set("pseudorange", ref, pr_sd,
-                          {p: v for p, v in self.pseudorange.sd_variances.items() if p != prn})
+        refs = dict(self.pseudorange.refs)
+        mine = [p for p in pr_sd if system_of(p) == letter]
+        if len(mine) < 2:
+            refs.pop(letter, None)
+            pr_sd = {p: v for p, v in pr_sd.items() if system_of(p) != letter}
+        elif refs.get(letter) == prn:
+            preferred = (selector_refs or {}).get(letter)
+            refs[letter] = preferred if preferred in mine else max(
+                mine, key=lambda p: float(self.remote.elevation_rad[self._index[p]]))
+        if not refs or len(pr_sd) - len(refs) < 1:
+            raise NavError(f"epoch {self.gps_ns}: removing {prn} leaves no double difference")
+        pr = build_dd_set("pseudorange", refs, pr_sd,
+                          {p: v for p, v in self.pseudorange.sd_variances.items() if p in pr_sd})
         rr = None
         if self.range_rate is not None:
-            rr_sd = {p: v for p, v in self.range_rate.sd_values.items() if p != prn}
-            if ref in rr_sd and len(rr_sd) >= 2:
-                rr = build_dd_set("range_rate", ref, rr_sd,
-                                  {p: v for p, v in self.range_rate.sd_variances.items() if p != prn})
-        out = DoubleDifferenceEpoch(self.gps_ns, self.master_gps_ns, ref, pr, rr, self.remote, self.master,
-                                    self.master_pos_e, self.master_vel_e, self.config,
+            rr_sd = {p: v for p, v in self.range_rate.sd_values.items() if p != prn and p in pr_sd}
+            rr_refs = {k: r for k, r in refs.items() if r in rr_sd
+                       and sum(system_of(p) == k for p in rr_sd) >= 2}
+            if rr_refs:
+                rr_sd = {p: v for p, v in rr_sd.items() if system_of(p) in rr_refs}
+                rr = build_dd_set("range_rate", rr_refs, rr_sd,
+                                  {p: v for p, v in self.range_rate.sd_variances.items() if p in rr_sd})
+        out = DoubleDifferenceEpoch(self.gps_ns, self.master_gps_ns, pr.ref_prn, pr, rr, self.remote,
+                                    self.master, self.master_pos_e, self.master_vel_e, self.config,
                                     {**self.excluded, prn: reason})
         out._master_range_m, out._master_rate_mps = self._master_range_m, self._master_rate_mps
         return out
@@ -379,35 +469,42 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
                             selector: ReferenceSelector | None = None,
                             master_vel_e: FloatArray | None = None,
                             counts: Counter[str] | None = None) -> DoubleDifferenceEpoch:
-    """DD pseudoranges and range rates of one epoch pair (GPS, signal ``config.signal``).
+    """DD pseudoranges and range rates of one epoch pair: every system of ``config.systems()``
+    with its signal, one reference satellite per system (no inter-system bias left to estimate).
 
     ``remote_pos_e`` is an approximate remote position (SPP, the INS, the last fix): it sets the
     elevations (mask, weights, reference) and the Earth-rotation angles; predictions recompute
     the geometry for whatever position they are given. Satellites without ephemeris, below the
-    mask or missing at either receiver are left out and counted in ``counts``.
+    mask or missing at either receiver are left out and counted in ``counts``; a system with a
+    single common satellite gives no double difference ("alone in its system").
     """
     counts = counts if counts is not None else Counter()
-    rem = pair.remote.signals(GnssSystem.GPS, config.signal)
-    mas = pair.master.signals(GnssSystem.GPS, config.signal)
-    keys: list[int] = []
+    keys: list[str] = []
     ephemerides = []
-    for prn in sorted(set(rem) | set(mas)):
-        r_obs, m_obs = rem.get(prn), mas.get(prn)
-        if not (_usable(r_obs) and _usable(m_obs)):
-            counts["not at both receivers"] += 1
-            continue
-        assert r_obs is not None and m_obs is not None
-        eph = store.select(prn, pair.remote.gps_ns)
-        if eph is None:
-            counts["no valid ephemeris"] += 1
-            continue
-        if not (batch.pseudorange_plausible(r_obs.pseudorange_m)
-                and batch.pseudorange_plausible(m_obs.pseudorange_m)):
-            counts["bad pseudorange"] += 1
-            log.debug("epoch %d: G%02d: pseudorange out of range", pair.remote.gps_ns, prn)
-            continue
-        keys.append(prn)
-        ephemerides.append(eph)
+    rem: dict[str, SignalObservation] = {}
+    mas: dict[str, SignalObservation] = {}
+    for sysig in config.systems():
+        r_sig = pair.remote.signals(sysig.system, sysig.signal)
+        m_sig = pair.master.signals(sysig.system, sysig.signal)
+        for prn in sorted(set(r_sig) | set(m_sig)):
+            key = sat_key(sysig.system, prn)
+            r_obs, m_obs = r_sig.get(prn), m_sig.get(prn)
+            if not (_usable(r_obs) and _usable(m_obs)):
+                counts["not at both receivers"] += 1
+                continue
+            assert r_obs is not None and m_obs is not None
+            eph = store.select(prn, pair.remote.gps_ns, sysig.system)
+            if eph is None:
+                counts["no valid ephemeris"] += 1
+                continue
+            if not (batch.pseudorange_plausible(r_obs.pseudorange_m)
+                    and batch.pseudorange_plausible(m_obs.pseudorange_m)):
+                counts["bad pseudorange"] += 1
+                log.debug("epoch %d: %s: pseudorange out of range", pair.remote.gps_ns, key)
+                continue
+            keys.append(key)
+            ephemerides.append(eph)
+            rem[key], mas[key] = r_obs, m_obs
     remote_pos = np.asarray(remote_pos_e, dtype=np.float64)
     master_pos = np.asarray(master_pos_e, dtype=np.float64)
     # both receivers' transmissions in one batch: rows 0..n-1 remote, n..2n-1 master
@@ -426,42 +523,53 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     above = np.flatnonzero(np.minimum(views[0].elevation_rad, views[1].elevation_rad)
                            >= config.elevation_mask_rad)
     counts["below elevation mask"] += len(keys) - len(above)
-    remote_view, master_view = views[0].take(above), views[1].take(above)
-    keys = [keys[i] for i in above]
+    letters = [system_of(keys[i]) for i in above]
+    paired = np.array([i for i, letter in zip(above, letters, strict=True) if letters.count(letter) >= 2],
+                      dtype=np.intp)
+    counts["alone in its system"] += len(above) - len(paired)
+    remote_view, master_view = views[0].take(paired), views[1].take(paired)
+    keys = [keys[i] for i in paired]
     if len(keys) < 2:
         raise NavError(f"epoch {pair.remote.gps_ns}: {len(keys)} common satellites, "
-                       "need 2 for a double difference")
+                       "need 2 of one system for a double difference")
 
-    pr_sd: dict[int, float] = {}
-    pr_var: dict[int, float] = {}
-    rr_sd: dict[int, float] = {}
-    rr_var: dict[int, float] = {}
+    pr_sd: dict[str, float] = {}
+    pr_var: dict[str, float] = {}
+    rr_sd: dict[str, float] = {}
+    rr_var: dict[str, float] = {}
     pr_sigma2, rr_sigma2 = (
         batch.elevation_sigmas(remote_view.elevation_rad, floor, term) ** 2
         + batch.elevation_sigmas(master_view.elevation_rad, floor, term) ** 2
         for floor, term in ((config.pseudorange_sigma_floor_m, config.pseudorange_sigma_elevation_m),
                             (config.range_rate_sigma_floor_mps, config.range_rate_sigma_elevation_mps)))
-    for i, prn in enumerate(keys):
-        r_obs, m_obs = rem[prn], mas[prn]
-        pr_sd[prn] = r_obs.pseudorange_m - m_obs.pseudorange_m
-        pr_var[prn] = float(pr_sigma2[i])
+    for i, key in enumerate(keys):
+        r_obs, m_obs = rem[key], mas[key]
+        pr_sd[key] = r_obs.pseudorange_m - m_obs.pseudorange_m
+        pr_var[key] = float(pr_sigma2[i])
         if math.isfinite(r_obs.doppler_hz) and math.isfinite(m_obs.doppler_hz):
-            f_r = _frequency(r_obs)
-            f_m = _frequency(m_obs)
-            rr_sd[prn] = (observables.doppler_to_range_rate_mps(r_obs.doppler_hz, f_r)
-                          - observables.doppler_to_range_rate_mps(m_obs.doppler_hz, f_m))
-            rr_var[prn] = float(rr_sigma2[i])
-    # The reference must carry both observables when Doppler exists at all.
-    candidates = set(rr_sd) if len(rr_sd) >= 2 else set(pr_sd)
-    elevations = {p: float(remote_view.elevation_rad[i]) for i, p in enumerate(keys) if p in candidates}
+            rr_sd[key] = (observables.doppler_to_range_rate_mps(r_obs.doppler_hz, _frequency(r_obs))
+                          - observables.doppler_to_range_rate_mps(m_obs.doppler_hz, _frequency(m_obs)))
+            rr_var[key] = float(rr_sigma2[i])
+    # Per system, the reference must carry both observables when Doppler exists at all there.
+    elevations: dict[str, float] = {}
+    for letter in dict.fromkeys(system_of(k) for k in keys):
+        with_rate = [k for k in keys if system_of(k) == letter and k in rr_sd]
+        candidates = with_rate if len(with_rate) >= 2 else [k for k in keys if system_of(k) == letter]
+        elevations.update({k: float(remote_view.elevation_rad[keys.index(k)]) for k in candidates})
     if selector is not None:
-        ref = selector.choose(elevations)
+        refs = selector.choose(elevations)
     else:
-        ref = max(elevations, key=lambda p: elevations[p])
-    pr = build_dd_set("pseudorange", ref, pr_sd, pr_var)
-    rr = build_dd_set("range_rate", ref, rr_sd, rr_var) if len(rr_sd) >= 2 and ref in rr_sd else None
+        refs = {}
+        for k, e in elevations.items():
+            letter = system_of(k)
+            if letter not in refs or e > elevations[refs[letter]]:
+                refs[letter] = k
+    pr = build_dd_set("pseudorange", refs, pr_sd, pr_var)
+    rr_refs = {k: r for k, r in refs.items() if r in rr_sd and sum(system_of(p) == k for p in rr_sd) >= 2}
+    rr = (build_dd_set("range_rate", rr_refs, {p: v for p, v in rr_sd.items() if system_of(p) in rr_refs},
+                       rr_var) if rr_refs else None)
     vel_m = np.zeros(3) if master_vel_e is None else np.asarray(master_vel_e, float)
-    return DoubleDifferenceEpoch(pair.remote.gps_ns, pair.master.gps_ns, ref, pr, rr, remote_view,
+    return DoubleDifferenceEpoch(pair.remote.gps_ns, pair.master.gps_ns, pr.ref_prn, pr, rr, remote_view,
                                  master_view, master_pos, vel_m, config)
 
 

@@ -131,10 +131,10 @@ def dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[Observat
             try:
                 dde = form_double_differences(EpochPair(rem, mas), store, master_pos, approx, dd,
                                               selector, counts=dd_counts)
-                pos = dgps_position(dde, approx, solver, selector.current)
+                pos = dgps_position(dde, approx, solver, dict(selector.current))
                 vel: DdVelocitySolution | None = None
                 try:
-                    vel = dd_doppler_velocity(pos.dd, pos.pos_e, solver, selector.current)
+                    vel = dd_doppler_velocity(pos.dd, pos.pos_e, solver, dict(selector.current))
                 except NavError as err:
                     stats.skipped["DD velocity: " + _reason(err)] += 1
                 solution = EpochSolution(rem.gps_ns, "dgps", pos.pos_e, pos.cov_e,

@@ -30,19 +30,24 @@ from dataclasses import dataclass, field
 from typing import TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
 from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gnss import batch, observables, signals
 from insgps_ros.nav.gnss.chi_square import chi2_isf
-from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch, differencing_matrix
+from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
+    GPS_L1_HZ,
     SPEED_OF_LIGHT_MPS,
     FloatArray,
     GnssSystem,
     ObservationEpoch,
+    SignalObservation,
+    SystemSignal,
+    sat_key,
 )
 from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS, to_week_tow
 
@@ -74,6 +79,13 @@ class SolverConfig:
     ionosphere_residual_fraction: float = 0.0
     ionosphere_vertical_sigma_without_broadcast_m: float = 0.0
     troposphere_residual_fraction: float = 0.0
+    ionosphere_correlation_m: float = 0.0    # correlation length of the residual between pierce points
+    # constellations SPP uses, each with its signal and broadcast orbit/clock sigma; empty: GPS
+    # with ``signal`` and ``broadcast_sigma_m``
+    constellations: tuple[SystemSignal, ...] = ()
+
+    def systems(self) -> tuple[SystemSignal, ...]:
+        return self.constellations or (SystemSignal(GnssSystem.GPS, self.signal, self.broadcast_sigma_m),)
 
 
 @dataclass
@@ -85,7 +97,7 @@ class FdeReport:
     threshold: float = math.nan
     dof: int = 0
     passed: bool = True
-    excluded: dict[int, str] = field(default_factory=dict)
+    excluded: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,10 +137,10 @@ def chi2_threshold(false_alarm_probability: float, dof: int) -> float:
 _S = TypeVar("_S")
 
 
-def _with_fde(solve: Callable[[frozenset[int]], tuple[_S, float, int]], candidates: Sequence[int],
+def _with_fde(solve: Callable[[frozenset[str]], tuple[_S, float, int]], candidates: Sequence[str],
               pfa: float, max_exclusions: int) -> tuple[_S, FdeReport]:
     """Run ``solve(excluded)`` -> (solution, statistic, dof) with chi-square FDE on top."""
-    excluded: frozenset[int] = frozenset()
+    excluded: frozenset[str] = frozenset()
     sol, stat, dof = solve(excluded)
     report = FdeReport()
     for _ in range(max_exclusions + 1):
@@ -143,7 +155,7 @@ def _with_fde(solve: Callable[[frozenset[int]], tuple[_S, float, int]], candidat
         report.passed = stat <= report.threshold
         if report.passed or len(excluded) >= max_exclusions:
             break
-        best: tuple[float, frozenset[int], _S, float, int] | None = None
+        best: tuple[float, frozenset[str], _S, float, int] | None = None
         for prn in candidates:
             if prn in excluded:
                 continue
@@ -171,24 +183,25 @@ def _with_fde(solve: Callable[[frozenset[int]], tuple[_S, float, int]], candidat
 class SppSolution:
     gps_ns: int
     pos_e: FloatArray
-    clock_bias_m: float
-    cov_e: FloatArray                    # 4x4: position (m^2) and clock (m^2)
-    prns: tuple[int, ...]
-    residuals_m: dict[int, float]
+    clock_bias_m: float                  # of the first system used (GPS when present)
+    cov_e: FloatArray                    # (3 + systems)^2: position (m^2), clocks (m^2)
+    prns: tuple[str, ...]                # satellite keys (sat_key), e.g. "G05"
+    residuals_m: dict[str, float]
     test_statistic: float
     dof: int
     dops: Dops
     iterations: int
-    elevation_rad: dict[int, float]      # at the last linearisation point
-    azimuth_rad: dict[int, float]
+    elevation_rad: dict[str, float]      # at the last linearisation point
+    azimuth_rad: dict[str, float]
     transmissions: batch.Transmissions   # the satellites used, at transmission
     vel_e: FloatArray | None = None
     clock_drift_mps: float = math.nan
     vel_cov_e: FloatArray | None = None
-    range_rate_residuals_mps: dict[int, float] = field(default_factory=dict)
+    range_rate_residuals_mps: dict[str, float] = field(default_factory=dict)
     fde: FdeReport = field(default_factory=FdeReport)
     velocity_fde: FdeReport = field(default_factory=FdeReport)
     skipped: Counter[str] = field(default_factory=Counter)
+    clock_biases_m: dict[str, float] = field(default_factory=dict)   # by system letter
 
 
 def _atmosphere_m(site: batch.Site, el: FloatArray, az: FloatArray, gps_ns: int,
@@ -204,164 +217,240 @@ def _atmosphere_m(site: batch.Site, el: FloatArray, az: FloatArray, gps_ns: int,
     return ionosphere, troposphere
 
 
-def spp_variances(el: FloatArray, ura_m: FloatArray, ionosphere_m: FloatArray, troposphere_m: FloatArray,
-                  config: SolverConfig, broadcast_ionosphere: bool) -> FloatArray:
-    """Undifferenced pseudorange variances (m^2) of SPP, satellite by satellite, the sum of
+def spp_error_covariance(el: FloatArray, az: FloatArray, site: batch.Site, ura_m: FloatArray,
+                         ionosphere_m: FloatArray, troposphere_m: FloatArray, config: SolverConfig,
+                         broadcast_ionosphere: bool,
+                         broadcast_sigma_m: FloatArray | None = None) -> FloatArray:
+    """Covariance (n x n, m^2) of the undifferenced SPP pseudorange errors of one epoch:
 
-    - receiver noise and multipath: a^2 + (b / sin el)^2;
-    - broadcast orbit and clock: max(broadcast_sigma, ura_scale * URA)^2. The broadcast URA
+    - receiver noise and multipath: a^2 + (b / sin el)^2, independent;
+    - broadcast orbit and clock: max(broadcast_sigma, ura_scale * URA)^2, independent
+      (broadcast_sigma per satellite's system, default ``config.broadcast_sigma_m``). The URA
       (2.0-2.4 m nominal) bounds the signal-in-space error; its RMS today is about 0.6 m for GPS
       (Montenbruck et al. 2015, GPS Solutions 19:321), so the URA counts only where it says worse;
-    - ionosphere: (f * I_Klobuchar)^2 with the day's broadcast coefficients (Klobuchar removes
-      about half, IS-GPS-200 20.3.3.5.2.5); without them (config defaults, or the model off) the
-      delay is unknown to a few metres: (sigma_v * F)^2, F the Klobuchar obliquity factor
-      (RTKLIB's ERR_ION does the same without a model);
-    - troposphere: (f * T_Saastamoinen)^2 (the whole delay when the model is off).
+    - ionosphere: sigma_i = f * I_Klobuchar with the day's broadcast coefficients (Klobuchar
+      removes about half, IS-GPS-200 20.3.3.5.2.5); without them (config defaults, or the model
+      off) sigma_v * F, F the Klobuchar obliquity factor (RTKLIB's ERR_ION does the same without a
+      model). The residual is one smooth field over the sky: satellites whose pierce points are
+      close share it, correlation exp(-d_ij / L) over the pierce-point distance d_ij
+      (``ionosphere_correlation_m``; 0: independent). Without it, more satellites shrank the sigma
+      while the error, common to them, stayed. Without broadcast coefficients nothing is known of
+      the error's shape (the walk's differ by 13 m between satellites 20 deg apart): independent;
+    - troposphere: (f * T_Saastamoinen)^2 (the whole delay when the model is off), independent.
 
     These errors persist for minutes, so they do not average out over epochs: without them the
-    static pair's SPP sigmas were 4-9 times smaller than its errors. They are largely common to
-    the satellites of an epoch (the clock absorbs most of them), so they set the covariance
-    (S in N^-1 H^T W S W H N^-1) while the weights W and the chi-square test keep the receiver
-    noise alone: the test stays as sensitive to a faulty satellite as before, and the estimate is
-    the same.
+    static pair's SPP sigmas were 4-9 times smaller than its errors. They set the covariance
+    (S in N^-1 H^T W S W H N^-1) while the weights W and the chi-square test keep the errors
+    independent between satellites (receiver noise, broadcast orbit/clock): the ionosphere and
+    troposphere residuals, common to neighbouring satellites, would otherwise make the test blind.
     """
     if config.apply_ionosphere and broadcast_ionosphere:
-        iono_var = (config.ionosphere_residual_fraction * ionosphere_m) ** 2
+        iono_sigma = config.ionosphere_residual_fraction * ionosphere_m
     else:
-        iono_var = (config.ionosphere_vertical_sigma_without_broadcast_m * batch.klobuchar_obliquity(el)) ** 2
+        iono_sigma = config.ionosphere_vertical_sigma_without_broadcast_m * batch.klobuchar_obliquity(el)
     f_tropo = config.troposphere_residual_fraction if config.apply_troposphere else 1.0
-    return np.asarray(batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
-                                             config.pseudorange_sigma_elevation_m) ** 2
-                      + np.maximum(config.broadcast_sigma_m, config.ura_scale * ura_m) ** 2 + iono_var
-                      + (f_tropo * troposphere_m) ** 2, dtype=np.float64)
+    brdc = config.broadcast_sigma_m if broadcast_sigma_m is None else broadcast_sigma_m
+    independent = (batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
+                                          config.pseudorange_sigma_elevation_m) ** 2
+                   + np.maximum(brdc, config.ura_scale * ura_m) ** 2 + (f_tropo * troposphere_m) ** 2)
+    if config.ionosphere_correlation_m > 0.0 and broadcast_ionosphere and not site.near_centre:
+        corr = np.exp(-batch.pierce_point_distances_m(site.lat_rad, site.lon_rad, el, az)
+                      / config.ionosphere_correlation_m)
+    else:
+        corr = np.eye(len(el))
+    return np.asarray(np.diag(independent) + corr * np.outer(iono_sigma, iono_sigma), dtype=np.float64)
 
 
-def _spp_once(epoch: ObservationEpoch, sats: batch.Transmissions, pseudoranges: FloatArray,
-              excluded: frozenset[int], config: SolverConfig, iono: KlobucharCoefficients,
-              initial_e: FloatArray) -> SppSolution:
-    x = np.zeros(4)
+@dataclass
+class _SppInput:
+    """The usable satellites of one epoch, rows in ``sats.keys`` order."""
+
+    sats: batch.Transmissions
+    pseudoranges_m: FloatArray
+    system_index: npt.NDArray[np.intp]       # row -> index into ``systems``
+    systems: tuple[SystemSignal, ...]
+    iono_scale: FloatArray                   # (f_L1 / f)^2 of each row's signal
+    frequency_hz: FloatArray
+    observations: dict[str, SignalObservation]
+
+
+def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str], config: SolverConfig,
+              iono: KlobucharCoefficients, initial_e: FloatArray) -> SppSolution:
+    sats = data.sats
+    n_sys = len(data.systems)
+    x = np.zeros(3 + n_sys)
     x[:3] = initial_e
     keep = np.array([k not in excluded for k in sats.keys], dtype=bool)
+    # a system needs two satellites: one is spent on its clock
+    for j in range(n_sys):
+        mine = keep & (data.system_index == j)
+        if mine.sum() == 1:
+            keep &= ~mine
     pos_tx = sats.states.pos_e
     sat_clock_m = SPEED_OF_LIGHT_MPS * sats.states.clock_bias_s
-    h = np.zeros((0, 4))
+    broadcast = np.array([data.systems[j].broadcast_sigma_m for j in data.system_index])
+    h = np.zeros((0, 3 + n_sys))
     w = np.zeros(0)
     resid = np.zeros(0)
     rows = np.zeros(0, dtype=np.intp)
     el = az = np.zeros(0)
     budget = np.zeros(0)
-    dx = np.zeros(4)
+    columns = np.zeros(0, dtype=np.intp)
+    dx = np.zeros(3 + n_sys)
     for iteration in range(1, config.max_iterations + 1):  # noqa: B007 -- reported below
         site = batch.Site.at(x[:3])
         geo = batch.geometric_ranges(pos_tx, x[:3])
         el_all, az_all = batch.look_angles(site, geo.sat_pos_e)
         use = keep if site.near_centre else keep & (el_all >= config.elevation_mask_rad)
         rows = np.flatnonzero(use)
-        if len(rows) < 4:
-            raise NavError(f"epoch {epoch.gps_ns}: {len(rows)} satellites above the mask, SPP needs 4")
+        present = sorted(set(data.system_index[rows].tolist()))
+        columns = np.array([0, 1, 2, *(3 + j for j in present)], dtype=np.intp)
+        if len(rows) < len(columns):
+            raise NavError(f"epoch {epoch.gps_ns}: {len(rows)} satellites above the mask, SPP with "
+                           f"{len(present)} system(s) needs {len(columns)}")
         el, az = el_all[rows], az_all[rows]
         ionosphere, troposphere = _atmosphere_m(site, el, az, epoch.gps_ns, config, iono)
-        pred = geo.range_m[rows] + x[3] - sat_clock_m[rows]
+        ionosphere = ionosphere * data.iono_scale[rows]
+        clocks = x[3 + data.system_index[rows]]
+        pred = geo.range_m[rows] + clocks - sat_clock_m[rows]
         if config.apply_ionosphere:
             pred = pred + ionosphere
         if config.apply_troposphere:
             pred = pred + troposphere
-        h = np.hstack([geo.grad_e[rows], np.ones((len(rows), 1))])
-        resid = pseudoranges[rows] - pred
-        # weights and the residual test: receiver noise (what differs between satellites from
-        # epoch to epoch); covariance: the whole error budget (below)
-        w = 1.0 / batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
-                                         config.pseudorange_sigma_elevation_m) ** 2
-        budget = spp_variances(el, sats.ura_m[rows], ionosphere, troposphere, config,
-                               iono != config.klobuchar_default)
+        clock_part = (data.system_index[rows][:, None] == np.array(present)[None, :]).astype(np.float64)
+        h = np.hstack([geo.grad_e[rows], clock_part])
+        resid = data.pseudoranges_m[rows] - pred
+        # weights and the residual test: what is independent between satellites (receiver noise,
+        # each system's broadcast orbit/clock error); covariance: the whole error budget (below)
+        w = 1.0 / (batch.elevation_sigmas(el, config.pseudorange_sigma_floor_m,
+                                          config.pseudorange_sigma_elevation_m) ** 2
+                   + np.maximum(broadcast[rows], config.ura_scale * sats.ura_m[rows]) ** 2)
+        budget = spp_error_covariance(el, az, site, sats.ura_m[rows], ionosphere, troposphere, config,
+                                      iono != config.klobuchar_default, broadcast[rows])
         normal = h.T @ (h * w[:, None])
         try:
-            dx = np.linalg.solve(normal, h.T @ (w * resid))
+            step = np.linalg.solve(normal, h.T @ (w * resid))
         except np.linalg.LinAlgError as err:
             raise NavError(f"epoch {epoch.gps_ns}: singular SPP geometry with "
                            f"{[sats.keys[i] for i in rows]}") from err
+        dx = np.zeros(3 + n_sys)
+        dx[columns] = step
         x += dx
         if float(np.linalg.norm(dx[:3])) < config.convergence_m and not site.near_centre:
             break
     else:
         raise NavError(f"epoch {epoch.gps_ns}: SPP did not converge in {config.max_iterations} iterations")
     # residuals at the final estimate (one more linearisation is below convergence_m)
-    resid = resid - h @ dx
+    resid = resid - h @ dx[columns]
     n_inv = _inv(h.T @ (h * w[:, None]))
     hw = h * w[:, None]
-    cov = n_inv @ (hw.T @ (hw * budget[:, None])) @ n_inv      # Cov = N^-1 H^T W S W H N^-1
+    cov = n_inv @ (hw.T @ budget @ hw) @ n_inv      # Cov = N^-1 H^T W S W H N^-1
     q = _inv(h.T @ h)
     used = tuple(sats.keys[i] for i in rows)
-    return SppSolution(epoch.gps_ns, x[:3].copy(), float(x[3]), cov, used,
+    clocks_m = {data.systems[int(c) - 3].system.rinex_letter: float(x[c]) for c in columns[3:]}
+    return SppSolution(epoch.gps_ns, x[:3].copy(), float(x[columns[3]]), cov, used,
                        dict(zip(used, resid.tolist(), strict=True)), float(resid @ (w * resid)),
-                       len(used) - 4, _dops_from_cofactor(q, x[:3]), iteration,
+                       len(used) - len(columns), _dops_from_cofactor(q, x[:3]), iteration,
                        dict(zip(used, el.tolist(), strict=True)), dict(zip(used, az.tolist(), strict=True)),
-                       sats.take(rows))
+                       sats.take(rows), clock_biases_m=clocks_m)
+
+
+def _spp_input(epoch: ObservationEpoch, store: EphemerisStore, config: SolverConfig,
+               skipped: Counter[str]) -> _SppInput:
+    keys: list[str] = []
+    ephemerides = []
+    pseudoranges: list[float] = []
+    system_index: list[int] = []
+    frequencies: list[float] = []
+    observations: dict[str, SignalObservation] = {}
+    systems = config.systems()
+    for j, sysig in enumerate(systems):
+        for prn, obs in epoch.signals(sysig.system, sysig.signal).items():
+            key = sat_key(sysig.system, prn)
+            if not math.isfinite(obs.pseudorange_m):
+                skipped["no pseudorange"] += 1
+                continue
+            eph = store.select(prn, epoch.gps_ns, sysig.system)
+            if eph is None:
+                skipped["no valid ephemeris"] += 1
+                continue
+            if not batch.pseudorange_plausible(obs.pseudorange_m):
+                skipped["bad pseudorange"] += 1
+                log.debug("epoch %d: %s: pseudorange %r m out of range", epoch.gps_ns, key, obs.pseudorange_m)
+                continue
+            keys.append(key)
+            ephemerides.append(eph)
+            pseudoranges.append(obs.pseudorange_m)
+            system_index.append(j)
+            frequencies.append(signal_frequency_hz(obs))
+            observations[key] = obs
+    sats = batch.transmissions_from_pseudoranges(keys, ephemerides, epoch.gps_ns, pseudoranges)
+    freq = np.array(frequencies)
+    return _SppInput(sats, np.array(pseudoranges), np.array(system_index, dtype=np.intp), systems,
+                     (GPS_L1_HZ / freq) ** 2 if len(freq) else freq, freq, observations)
+
+
+def signal_frequency_hz(obs: SignalObservation) -> float:
+    """The carrier of an observation (:func:`signals.observation_frequency_hz`); NavError when
+    neither the observation nor the table knows it."""
+    freq = signals.observation_frequency_hz(obs)
+    if not math.isfinite(freq):
+        raise NavError(f"{obs.sat_id} signal {obs.signal!r}: unknown carrier frequency")
+    return freq
 
 
 def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config: SolverConfig,
                           iono: KlobucharCoefficients | None = None,
                           initial_pos_e: FloatArray | None = None,
                           with_velocity: bool = True) -> SppSolution:
-    """SPP of one epoch (GPS, ``config.signal``), with FDE, and the Doppler velocity.
+    """SPP of one epoch (every system of ``config.systems()`` with its signal, one receiver clock
+    per system), with FDE, and the Doppler velocity.
 
-    Raises NavError when fewer than 4 usable satellites remain or the geometry is singular.
+    Raises NavError when too few usable satellites remain or the geometry is singular.
     """
     iono = iono or config.klobuchar_default
     initial = np.zeros(3) if initial_pos_e is None else np.asarray(initial_pos_e, float)
     skipped: Counter[str] = Counter()
-    keys: list[int] = []
-    ephemerides = []
-    pseudoranges: list[float] = []
-    for prn, obs in epoch.signals(GnssSystem.GPS, config.signal).items():
-        if not math.isfinite(obs.pseudorange_m):
-            skipped["no pseudorange"] += 1
-            continue
-        eph = store.select(prn, epoch.gps_ns)
-        if eph is None:
-            skipped["no valid ephemeris"] += 1
-            continue
-        if not batch.pseudorange_plausible(obs.pseudorange_m):
-            skipped["bad pseudorange"] += 1
-            log.debug("epoch %d: G%02d: pseudorange %r m out of range", epoch.gps_ns, prn, obs.pseudorange_m)
-            continue
-        keys.append(prn)
-        ephemerides.append(eph)
-        pseudoranges.append(obs.pseudorange_m)
-    if len(keys) < 4:
-        raise NavError(f"epoch {epoch.gps_ns}: {len(keys)} GPS satellites with ephemeris and "
+    data = _spp_input(epoch, store, config, skipped)
+    if len(data.sats) < 4:
+        names = "+".join(s.system.name for s in data.systems)
+        raise NavError(f"epoch {epoch.gps_ns}: {len(data.sats)} {names} satellites with ephemeris and "
                        f"pseudorange ({dict(skipped)}), SPP needs 4")
-    sats = batch.transmissions_from_pseudoranges(keys, ephemerides, epoch.gps_ns, pseudoranges)
-    pr = np.array(pseudoranges)
 
     start = [initial]
 
-    def solve(excluded: frozenset[int]) -> tuple[SppSolution, float, int]:
-        sol = _spp_once(epoch, sats, pr, excluded, config, iono, start[0])
+    def solve(excluded: frozenset[str]) -> tuple[SppSolution, float, int]:
+        sol = _spp_once(epoch, data, excluded, config, iono, start[0])
         if not excluded:
             start[0] = sol.pos_e      # exclusion trials start from the full solution
         return sol, sol.test_statistic, sol.dof
 
-    sol, report = _with_fde(solve, sorted(keys), config.false_alarm_probability, config.max_exclusions)
+    sol, report = _with_fde(solve, sorted(data.sats.keys), config.false_alarm_probability,
+                            config.max_exclusions)
     sol.fde = report
     sol.skipped = skipped
     if with_velocity:
         try:
-            doppler_velocity(sol, epoch, config)
+            doppler_velocity(sol, epoch, config, data.observations)
         except NavError as err:
             log.debug("epoch %d: no Doppler velocity: %s", epoch.gps_ns, err)
     return sol
 
 
-def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverConfig) -> None:
-    """Velocity and clock drift from the Doppler at the SPP position (eqs. 4.4, 4.5), in place."""
-    obs = epoch.signals(GnssSystem.GPS, config.signal)
-    rates: dict[int, float] = {}
-    for prn in sol.prns:
-        o = obs[prn]
+def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverConfig,
+                     observations: dict[str, SignalObservation] | None = None) -> None:
+    """Velocity and clock drift from the Doppler at the SPP position (eqs. 4.4, 4.5), in place.
+
+    One clock drift for every system: the receiver has one oscillator.
+    """
+    if observations is None:
+        observations = {sat_key(o.system, o.prn): o for s in config.systems()
+                        for o in epoch.signals(s.system, s.signal).values()}
+    rates: dict[str, float] = {}
+    for key in sol.prns:
+        o = observations[key]
         if math.isfinite(o.doppler_hz):
-            freq = signals.observation_frequency_hz(o)
-            rates[prn] = observables.doppler_to_range_rate_mps(o.doppler_hz, freq)
+            rates[key] = observables.doppler_to_range_rate_mps(o.doppler_hz, signal_frequency_hz(o))
     if len(rates) < 4:
         raise NavError(f"epoch {epoch.gps_ns}: {len(rates)} Dopplers, velocity needs 4")
     tx = sol.transmissions
@@ -373,7 +462,7 @@ def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverCo
     sigma_all = batch.elevation_sigmas(el_all, config.range_rate_sigma_floor_mps,
                                        config.range_rate_sigma_elevation_mps)
 
-    def solve(excluded: frozenset[int]) -> tuple[_VelSolution, float, int]:
+    def solve(excluded: frozenset[str]) -> tuple[_VelSolution, float, int]:
         used = [p for p in rates if p not in excluded]
         if len(used) < 4:
             raise NavError("fewer than 4 Dopplers")
@@ -399,7 +488,7 @@ def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverCo
 class _VelSolution:
     x: FloatArray
     cov: FloatArray
-    residuals: dict[int, float]
+    residuals: dict[str, float]
     test_statistic: float
 
 
@@ -410,9 +499,9 @@ class DgpsSolution:
     gps_ns: int
     pos_e: FloatArray
     cov_e: FloatArray                     # 3x3 m^2
-    ref_prn: int
-    prns: tuple[int, ...]                 # non-reference satellites used
-    residuals_m: dict[int, float]         # DD residuals by non-reference PRN
+    ref_prn: str                          # first system's reference (dd.pseudorange.refs: all)
+    prns: tuple[str, ...]                 # non-reference satellites used
+    residuals_m: dict[str, float]         # DD residuals by non-reference satellite
     test_statistic: float
     dof: int
     dops: Dops
@@ -445,9 +534,9 @@ def _dgps_once(dd: DoubleDifferenceEpoch, initial_e: FloatArray, config: SolverC
     resid = resid - h @ dx
     cov = _inv(h.T @ cov_inv @ h)
     # unit-weight cofactor of the single differences -> DD cofactor for the DOPs
-    q_sd = np.array([pr.sd_variances[p] for p in (pr.ref_prn, *pr.prns)])
+    q_sd = np.array([pr.sd_variances[p] for p in pr.satellites])
     q_sd = q_sd / q_sd.mean()
-    d = differencing_matrix(len(pr) + 1, 0)       # rows (ref, *prns), as build_dd_set
+    d = pr.differencing()
     q_dd = (d * q_sd) @ d.T
     q = _inv(h.T @ _inv(q_dd) @ h)
     return DgpsSolution(dd.gps_ns, pos, cov, pr.ref_prn, pr.prns,
@@ -457,11 +546,13 @@ def _dgps_once(dd: DoubleDifferenceEpoch, initial_e: FloatArray, config: SolverC
 
 
 def dgps_position(dd: DoubleDifferenceEpoch, initial_pos_e: FloatArray, config: SolverConfig,
-                  preferred_ref: int | None = None) -> DgpsSolution:
-    """Remote position from the DD pseudoranges by GLS with FDE (eqs. 4.6, 4.9, 5.18)."""
-    sats = (dd.pseudorange.ref_prn, *dd.pseudorange.prns)
+                  preferred_ref: dict[str, str] | None = None) -> DgpsSolution:
+    """Remote position from the DD pseudoranges by GLS with FDE (eqs. 4.6, 4.9, 5.18).
 
-    def solve(excluded: frozenset[int]) -> tuple[DgpsSolution, float, int]:
+    ``preferred_ref``: the reference per system to fall back on when FDE excludes one."""
+    sats = dd.pseudorange.satellites
+
+    def solve(excluded: frozenset[str]) -> tuple[DgpsSolution, float, int]:
         sub = dd
         for prn in sorted(excluded):
             sub = sub.without(prn, "FDE", preferred_ref)
@@ -478,9 +569,9 @@ class DdVelocitySolution:
     gps_ns: int
     vel_e: FloatArray
     cov_e: FloatArray
-    ref_prn: int
-    prns: tuple[int, ...]
-    residuals_mps: dict[int, float]
+    ref_prn: str
+    prns: tuple[str, ...]
+    residuals_mps: dict[str, float]
     test_statistic: float
     dof: int
     fde: FdeReport = field(default_factory=FdeReport)
@@ -502,13 +593,13 @@ def _ddvel_once(dd: DoubleDifferenceEpoch, pos_e: FloatArray) -> DdVelocitySolut
 
 
 def dd_doppler_velocity(dd: DoubleDifferenceEpoch, pos_e: FloatArray, config: SolverConfig,
-                        preferred_ref: int | None = None) -> DdVelocitySolution:
+                        preferred_ref: dict[str, str] | None = None) -> DdVelocitySolution:
     """Remote velocity from the DD range rates at ``pos_e`` by GLS with FDE (eqs. 4.8, 4.10, 5.19)."""
     if dd.range_rate is None:
         raise NavError(f"epoch {dd.gps_ns}: no DD Doppler")
-    sats = (dd.range_rate.ref_prn, *dd.range_rate.prns)
+    sats = dd.range_rate.satellites
 
-    def solve(excluded: frozenset[int]) -> tuple[DdVelocitySolution, float, int]:
+    def solve(excluded: frozenset[str]) -> tuple[DdVelocitySolution, float, int]:
         sub = dd
         for prn in sorted(excluded):
             sub = sub.without(prn, "FDE", preferred_ref)

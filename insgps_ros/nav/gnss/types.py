@@ -53,6 +53,21 @@ _RINEX_LETTERS = {
 }
 
 
+@dataclass(frozen=True, slots=True)
+class SystemSignal:
+    """One constellation as the solvers use it: its signal (RINEX code without the type letter)
+    and the sigma of its broadcast orbit and clock (m, SPP error budget)."""
+
+    system: GnssSystem
+    signal: str
+    broadcast_sigma_m: float = 0.0
+
+
+def sat_key(system: GnssSystem, prn: int) -> str:
+    """The satellite keys of solutions and double differences: RINEX 3 ids, e.g. 'G05', 'E11'."""
+    return f"{system.rinex_letter}{prn:02d}"
+
+
 class ReceiverRole(IntEnum):
     """Values equal insgps_msgs/ObservationEpoch ROLE_* constants."""
 

@@ -41,7 +41,7 @@ from .test_propagation import ION, RTKLIB_ATMOSPHERE
 
 GOLDEN = Path(__file__).parent / "data" / "static_pair_golden.json"
 # the error model of config/gnss.yaml at 644858c (the golden's), the rest as shipped
-GOLDEN_CONFIG = {"pseudorange_sigma_floor_m": 0.1, "pseudorange_sigma_elevation_m": 0.1,
+GOLDEN_CONFIG = {"systems": "G", "pseudorange_sigma_floor_m": 0.1, "pseudorange_sigma_elevation_m": 0.1,
                  "spp_broadcast_sigma_m": 0.0,
                  "spp_ura_scale": 0.0, "spp_ionosphere_residual_fraction": 0.0,
                  "spp_ionosphere_vertical_sigma_without_broadcast_m": 0.0,
@@ -154,7 +154,8 @@ def test_double_difference_predictions_equal_a_scalar_reference() -> None:
     rate, h_pos, h_vel = dd.predict_range_rate(pos, vel)
     r_obs, m_obs = rem.signals(), mas.signals()
 
-    def single(prn: int) -> tuple[float, float]:
+    def single(key: str) -> tuple[float, float]:
+        prn = int(key[1:])
         eph = store.select(prn, rem.gps_ns)
         assert eph is not None
         rp = path_from_pseudorange(eph, rem.gps_ns, r_obs[prn].pseudorange_m, truth + 5.0)

@@ -29,17 +29,17 @@ from insgps_ros.nav.gnss.types import ObservationEpoch
 
 from . import helpers
 
-SD = {3: 1.5, 7: -2.0, 12: 0.25, 21: 4.0}
-SD_VAR = {3: 0.5, 7: 0.8, 12: 1.3, 21: 0.2}
+SD = {"G03": 1.5, "G07": -2.0, "G12": 0.25, "G21": 4.0}
+SD_VAR = {"G03": 0.5, "G07": 0.8, "G12": 1.3, "G21": 0.2}
 
 
 def test_dd_covariance_is_full_and_matches_propagation() -> None:
     """Cov(DD) from undifferenced variances through the full differencing matrix, 2n -> n-1."""
-    dd = build_dd_set("pseudorange", 21, SD, SD_VAR)
-    assert dd.prns == (3, 7, 12)
+    dd = build_dd_set("pseudorange", "G21", SD, SD_VAR)
+    assert dd.prns == ("G03", "G07", "G12") and dd.row_refs == ("G21",) * 3
     assert np.count_nonzero(dd.cov - np.diag(np.diag(dd.cov))) == 6      # not diagonal
     # undifferenced: remote and master variance split per satellite, order [r3 r7 r12 r21 m3 m7 m12 m21]
-    order = [3, 7, 12, 21]
+    order = ["G03", "G07", "G12", "G21"]
     var_r = np.array([0.3, 0.5, 1.0, 0.05])
     var_m = np.array([SD_VAR[p] for p in order]) - var_r
     single = np.hstack([np.eye(4), -np.eye(4)])                   # remote - master
@@ -52,25 +52,47 @@ def test_dd_covariance_is_full_and_matches_propagation() -> None:
 
 
 def test_change_reference_is_exact() -> None:
-    dd = build_dd_set("pseudorange", 21, SD, SD_VAR)
-    moved = change_reference(dd, 7)
-    direct = build_dd_set("pseudorange", 7, SD, SD_VAR)
-    assert moved.prns == direct.prns == (3, 12, 21)
+    dd = build_dd_set("pseudorange", "G21", SD, SD_VAR)
+    moved = change_reference(dd, "G07")
+    direct = build_dd_set("pseudorange", "G07", SD, SD_VAR)
+    assert moved.prns == direct.prns == ("G03", "G12", "G21")
     np.testing.assert_allclose(moved.values, direct.values, atol=1e-12)
     np.testing.assert_allclose(moved.cov, direct.cov, atol=1e-12)
     with pytest.raises(NavError, match="G05"):
-        change_reference(dd, 5)
+        change_reference(dd, "G05")
+
+
+def test_one_reference_per_system() -> None:
+    """Two systems: rows against their own system's reference, covariance block-diagonal (no
+    inter-system bias); changing the Galileo reference leaves the GPS rows alone."""
+    sd = {**SD, "E02": 3.0, "E11": -1.0, "E30": 0.5}
+    var = {**SD_VAR, "E02": 0.4, "E11": 0.6, "E30": 0.9}
+    dd = build_dd_set("pseudorange", {"G": "G21", "E": "E11"}, sd, var)
+    assert dd.prns == ("G03", "G07", "G12", "E02", "E30")
+    assert dd.row_refs == ("G21", "G21", "G21", "E11", "E11") and dd.ref_prn == "G21"
+    np.testing.assert_allclose(dd.values, [1.5 - 4.0, -2.0 - 4.0, 0.25 - 4.0, 3.0 + 1.0, 0.5 + 1.0])
+    np.testing.assert_allclose(dd.cov[:3, 3:], 0.0)
+    np.testing.assert_allclose(dd.cov[3:, 3:], [[1.0, 0.6], [0.6, 1.5]])
+    moved = change_reference(dd, "E30")
+    direct = build_dd_set("pseudorange", {"G": "G21", "E": "E30"}, sd, var)
+    assert moved.prns == direct.prns and moved.row_refs == direct.row_refs
+    np.testing.assert_allclose(moved.values, direct.values, atol=1e-12)
+    np.testing.assert_allclose(moved.cov, direct.cov, atol=1e-12)
+    np.testing.assert_allclose(dd.differencing() @ np.array([sd[p] for p in dd.satellites]), dd.values)
 
 
 def test_reference_selector_keeps_and_switches() -> None:
     sel = ReferenceSelector(math.radians(15), math.radians(20))
-    assert sel.choose({1: 0.5, 2: 1.0, 3: 0.8}) == 2
-    assert sel.choose({1: 0.6, 2: 0.9, 3: 1.0}) == 2          # kept: only 5.7 deg lower
-    assert sel.choose({1: 0.6, 2: 0.5, 3: 1.0}) == 3          # another higher by more than the margin
-    assert sel.choose({1: 0.6, 2: 0.5}) == 1                  # reference lost
-    assert sel.choose({1: math.radians(14), 2: math.radians(12)}) == 1   # below 15 deg but highest
-    assert sel.choose({1: math.radians(14), 2: math.radians(30)}) == 2   # below 15 deg -> switch
+    g = "G"
+    assert sel.choose({"G01": 0.5, "G02": 1.0, "G03": 0.8})[g] == "G02"
+    assert sel.choose({"G01": 0.6, "G02": 0.9, "G03": 1.0})[g] == "G02"   # kept: only 5.7 deg lower
+    assert sel.choose({"G01": 0.6, "G02": 0.5, "G03": 1.0})[g] == "G03"   # higher by more than the margin
+    assert sel.choose({"G01": 0.6, "G02": 0.5})[g] == "G01"               # reference lost
+    assert sel.choose({"G01": math.radians(14), "G02": math.radians(12)})[g] == "G01"  # below 15 but highest
+    assert sel.choose({"G01": math.radians(14), "G02": math.radians(30)})[g] == "G02"  # below 15 -> switch
     assert sel.switches == 3
+    both = sel.choose({"G01": 0.2, "G02": 0.9, "E05": 0.4, "E07": 0.3, "C10": 1.2})
+    assert both == {"G": "G02", "E": "E05"}                   # one per system; C10 alone: none
     with pytest.raises(NavError):
         sel.choose({})
 

@@ -25,10 +25,10 @@ from insgps_ros.nav.gnss.types import ObservationEpoch
 from . import helpers
 
 
-def _with_fault(epoch: ObservationEpoch, prn: int, pseudorange_m: float = 0.0,
+def _with_fault(epoch: ObservationEpoch, sat: str, pseudorange_m: float = 0.0,
                 doppler_hz: float = 0.0) -> ObservationEpoch:
     obs = [dataclasses.replace(o, pseudorange_m=o.pseudorange_m + pseudorange_m,
-                               doppler_hz=o.doppler_hz + doppler_hz) if o.prn == prn else o
+                               doppler_hz=o.doppler_hz + doppler_hz) if o.sat_id == sat else o
            for o in epoch.observations]
     return dataclasses.replace(epoch, observations=obs)
 
@@ -86,7 +86,7 @@ def test_spp_fde_excludes_an_injected_fault() -> None:
     s = helpers.settings()
     res, store, iono = helpers.run_sim(helpers.white_noise_simulation(seed=5), 1)
     epoch = res.remote[0]
-    bad = epoch.observations[2].prn
+    bad = epoch.observations[2].sat_id
     clean = single_point_position(epoch, store, s.solver, iono)
     assert clean.fde.passed and not clean.fde.excluded
     sol = single_point_position(_with_fault(epoch, bad, pseudorange_m=40.0), store, s.solver, iono)
