@@ -141,7 +141,7 @@ def load_gnss(
     iono = settings.solver.klobuchar_default
     if gnss_files.sniff_format(nav) == "rinex_nav":
         nav_file = read_nav_file(nav)
-        ephemerides = nav_file.ephemerides
+        ephemerides = nav_file.all_ephemerides     # GPS, Galileo, BeiDou: DDs of every system configured
         if nav_file.klobuchar_alpha is not None and nav_file.klobuchar_beta is not None:
             iono = KlobucharCoefficients(nav_file.klobuchar_alpha, nav_file.klobuchar_beta)
     else:
