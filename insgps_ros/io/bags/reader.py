@@ -105,11 +105,33 @@ class Bag:
             yield from _file_messages(path, want, self)
 
     def deserialize(self, message: BagMessage) -> Any:
+        store = typestore()
         try:
-            return typestore().deserialize_cdr(message.data, message.msgtype)
+            return store.deserialize_cdr(message.data, message.msgtype)
         except Exception as err:
+            padded = _deserialize_padded(store, message)
+            if padded is not None:
+                return padded
             raise BagError(f"{self.path}: a {message.msgtype} message on {message.topic} at log time "
                            f"{message.log_time_ns} ns does not decode: {err}") from err
+
+
+def _deserialize_padded(store: Any, message: BagMessage) -> Any:
+    """rclpy (Fast-CDR) aligns an empty trailing sequence of 8-byte elements (a RawImuBlock
+    without per-sample times) and leaves 4 bytes of uninitialized padding after it; rosbags 0.11
+    tolerates at most 3 trailing bytes and refuses the message. Accept it when what is left after
+    the decoded message is less than one 8-byte alignment (CDR padding carries no data)."""
+    raw = bytes(message.data)
+    if len(raw) < 4 or raw[:2] not in (b"\x00\x00", b"\x00\x01"):
+        return None
+    msgdef = store.get_msgdef(message.msgtype)
+    func = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+    try:
+        msg, pos = func(raw[4:], 0, msgdef.cls, store)
+    except Exception:
+        return None
+    rest = raw[4 + pos:]
+    return msg if len(rest) < 8 else None
 
 
 def _field_difference(theirs: Any, here: Any, msgtype: str) -> str:

@@ -36,6 +36,7 @@ Units: SI and rad inside; polynomial coefficients in SI (rad/s, m/s^2 per °C^i)
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -72,8 +73,9 @@ class LowpassDesign:
         if abs(period - round(period)) > 1e-6:
             raise NavError(f"low-pass: sample_rate_hz {self.sample_rate_hz} has no whole-ns period")
 
-    @property
+    @functools.cached_property
     def sos(self) -> FloatArray:
+        # cached: butter() costs ~2 ms, and end_offset_ns (every compensated block) goes through it
         return np.asarray(signal.butter(self.order, self.cutoff_hz, btype="low", fs=self.sample_rate_hz,
                                         output="sos"), dtype=np.float64)
 

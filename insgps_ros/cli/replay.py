@@ -1,0 +1,180 @@
+"""``insgps replay``: reprocess a recorded bag offline, through the core of ``insgps process``.
+
+    insgps replay BAG [--out DIR] [--config DIR] [--lever-arm X,Y,Z] [--master-position X,Y,Z]
+                  [--reference REF.csv] [--storage mcap|sqlite3] [--no-output-bag]
+
+BAG is a rosbag2 folder (or one .mcap / .db3 file) as ``insgps run --record`` or ``insgps make-bag``
+writes it; it is read robustly (:mod:`insgps_ros.io.bags.reader`: split, cut short). The raw topics
+go through the forward filter and the RTS smoother with the current configuration (``--config DIR``:
+ekf.yaml, gnss.yaml, mechanization.yaml, imu_sampler.yaml where present, else the shipped files;
+:mod:`insgps_ros.flows.replay`). DIR (default ``<BAG>.replay`` beside the bag) receives
+``solution.csv`` (smoothed), ``forward.csv`` (the forward filter: what the live system had),
+``innovations.csv``, ``outputs/`` (a bag of ``sensor_msgs/NavSatFix`` on ``/insgps/fix``, smoothed,
+and ``/insgps/forward/fix``) and ``report.md`` (inputs, what the bag lacked, counters, and with
+``--reference`` the thesis-style tables of both solutions). Files are complete or absent.
+No DDS: nothing is published. ``insgps report DIR/solution.csv`` draws the plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+NAME = "replay"
+HELP = "reprocess a recorded bag offline (forward filter + smoother) to solution.csv, forward.csv"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from insgps_ros.cli.gnss import ecef_triplet
+    from insgps_ros.cli.process import _triplet
+
+    parser.add_argument("bag", type=Path, help="rosbag2 folder, or a .mcap / .db3 file")
+    parser.add_argument("--out", type=Path, help="output folder (default: <BAG>.replay beside the bag)")
+    parser.add_argument("--config", type=Path, metavar="DIR", help="folder with the parameter files")
+    parser.add_argument("--lever-arm", type=_triplet, metavar="X,Y,Z",
+                        help="GPS antenna from the IMU in body axes (x right, y forward, z up), m")
+    parser.add_argument("--master-position", type=ecef_triplet, metavar="X,Y,Z",
+                        help="master ECEF position, m (default: the station position in the bag)")
+    parser.add_argument("--reference", type=Path, help="reference trajectory CSV for the report's tables")
+    parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="output bag storage")
+    parser.add_argument("--no-output-bag", action="store_true", help="CSV files and report only")
+
+
+def _progress() -> tuple[Any, Any]:
+    if not sys.stderr.isatty():
+        return None, None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None, None
+    bar = tqdm(unit="s", desc="insgps replay: reading", leave=False)
+    state: dict[str, int] = {}
+
+    def update(t_ns: int) -> None:
+        first = state.setdefault("first", t_ns)
+        done = round((t_ns - first) / 1e9)
+        if done > state.get("done", 0):
+            bar.update(done - state.get("done", 0))
+            state["done"] = done
+
+    return update, bar
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from insgps_ros.flows import replay as rp
+    from insgps_ros.flows.report import load_reference
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.io.innovations_csv import write_innovations
+    from insgps_ros.io.process_inputs import check_lever_arm
+    from insgps_ros.io.solution_csv import write_solution
+    from insgps_ros.nav.errors import NavError
+
+    out: Path = args.out if args.out is not None else args.bag.with_name(args.bag.name + ".replay")
+    t_start = time.perf_counter()
+    staging = out / f".outputs.partial-{os.getpid()}"
+    try:
+        if args.config is not None and not args.config.is_dir():
+            raise DataError(f"--config {args.config}: not a folder")
+        arm = check_lever_arm(args.lever_arm) if args.lever_arm is not None else None
+        master = None if args.master_position is None else np.array(args.master_position, dtype=np.float64)
+        reference = load_reference(args.reference) if args.reference is not None else None
+        if out.exists() and not out.is_dir():
+            raise DataError(f"--out {out}: is a file; give a folder")
+        progress, bar = _progress()
+        try:
+            result = rp.replay(args.bag, args.config, arm, master, progress)
+        finally:
+            if bar is not None:
+                bar.close()
+        t_proc = time.perf_counter()
+        out.mkdir(parents=True, exist_ok=True)
+        comments = [f"insgps replay {args.bag}; config {args.config or 'shipped'}",
+                    "rows on the 1/64 s GPS-time grid; IMU point; heading clockwise from North"]
+        write_solution(out / "forward.csv", result.forward, [*comments, "forward filter alone"])
+        best = result.smoothed if result.smoothed is not None else result.forward
+        write_solution(out / "solution.csv", best,
+                       [*comments, "forward filter + Rauch-Tung-Striebel smoother" if result.smoothed
+                        is not None else "forward filter (smoother off in ekf.yaml)"])
+        write_innovations(out / "innovations.csv", result.results,
+                          [f"insgps replay {args.bag}: innovations of the pass the smoother ran on"])
+        bag_counts: dict[str, int] = {}
+        if not args.no_output_bag:
+            shutil.rmtree(staging, ignore_errors=True)
+            staging.mkdir()
+            sols = {"/insgps/fix": best, "/insgps/forward/fix": result.forward}
+            bag_counts = rp.write_output_bag(staging / "outputs", sols, args.storage)
+            shutil.rmtree(out / "outputs", ignore_errors=True)
+            os.replace(staging / "outputs", out / "outputs")
+        t_write = time.perf_counter()
+        report = _report(args, result, reference, bag_counts,
+                         {"read_and_filter_s": t_proc - t_start, "write_s": t_write - t_proc})
+        tmp = out / ".report.md.partial"
+        tmp.write_text(report)
+        os.replace(tmp, out / "report.md")
+    except (DataError, NavError, OSError) as err:
+        print(f"insgps replay: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("insgps replay: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    span = (result.forward.gps_ns[-1] - result.forward.gps_ns[0]) / 1e9 if len(result.forward) else 0.0
+    wall = time.perf_counter() - t_start
+    for note in result.notes:
+        print(f"insgps replay: note: {note}")
+    print(f"insgps replay: {len(best)} rows over {span:.0f} s ({result.mode}) -> {out}/solution.csv, "
+          f"forward.csv, innovations.csv{'' if args.no_output_bag else ', outputs/'}, report.md in "
+          f"{wall:.1f} s ({span / max(wall, 1e-9):.0f}x real time)")
+    return 0
+
+
+def _report(args: argparse.Namespace, result: Any, reference: Any, bag_counts: dict[str, int],
+            timing: dict[str, float]) -> str:
+    from insgps_ros.nav.errors import NavError
+    from insgps_ros.nav.filter import evaluation as ev
+
+    inp = result.inputs
+    lines = [f"# insgps replay report: `{args.bag}`", "",
+             f"- mode: {result.mode}; IMU {inp.units}, {inp.rate_hz:g} Hz, {len(inp.segments)} part(s)",
+             f"- rows: {len(result.forward)} forward, "
+             f"{len(result.smoothed) if result.smoothed is not None else 0} smoothed",
+             f"- time: read + filter + smoother {timing['read_and_filter_s']:.2f} s, "
+             f"write {timing['write_s']:.2f} s",
+             f"- output bag: {bag_counts or 'not written'}", ""]
+    if result.notes:
+        lines += ["## What the bag lacked or held", ""] + [f"- {n}" for n in result.notes] + [""]
+    lines += ["## Counters", "", "```", json.dumps({"bag": dict(inp.counts), "filter": dict(result.stats)},
+                                                  indent=1, default=str), "```", ""]
+    if reference is not None:
+        both = (("smoothed (solution.csv)", result.smoothed), ("forward (forward.csv)", result.forward))
+        for name, sol in both:
+            if sol is None:
+                continue
+            try:
+                err = ev.errors(sol, reference)
+            except NavError as exc:
+                lines += [f"## {name}: {exc}", ""]
+                continue
+            tab = ev.table(err)
+            lines += [f"## Errors against `{args.reference}`: {name}, {tab.n} rows", "",
+                      ev.markdown_tables(tab, digits=4), ""]
+            try:
+                c = ev.nees(sol, err)
+                lines += [f"NEES (9 navigation states, {c.epochs} epochs at 1 Hz): "
+                          f"{100 * c.share_in_band:.1f} % inside the 95 % band, mean {c.mean_nees:.2f} "
+                          "(9 expected)", ""]
+            except NavError as exc:
+                lines += [f"NEES not computed: {exc}", ""]
+    if not math.isfinite(inp.rate_hz):
+        lines.append("(no IMU rate)")
+    return "\n".join(lines) + "\n"
