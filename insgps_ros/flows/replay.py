@@ -276,7 +276,13 @@ def _concat(parts: list[Solution]) -> Solution:
     if len(parts) == 1:
         return parts[0]
     names = [f.name for f in dataclasses.fields(Solution)]
-    return Solution(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in names})
+    offsets = np.cumsum([0] + [len(p) for p in parts[:-1]])
+    fields = {}
+    for k in names:
+        shift = k == "p_nav_rows"           # row indices (covariance kept at some rows): offset per part
+        fields[k] = np.concatenate([getattr(p, k) + o if shift else getattr(p, k)
+                                    for p, o in zip(parts, offsets, strict=True)])
+    return Solution(**fields)
 
 
 def replay(bag_path: Path, config_dir: Path | None = None, lever_arm_b_m: FloatArray | None = None,
