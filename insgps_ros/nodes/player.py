@@ -1,0 +1,130 @@
+"""Play a bag onto the graph as if it were live: every topic at its recorded pace, with ``/clock``.
+
+    insgps play BAG [--rate K] [--topics T ...] [--clock-hz 100] [--wait-s 1.0]
+
+Its own process (what ``insgps replay --live`` builds on; the graph's nodes run with
+``use_sim_time:=true`` and take the time from ``/clock``). Messages go out as the CDR bytes the bag
+holds (rclpy ``publish(bytes)``: no deserialization, no re-encoding), in log-time order, at log
+time / K on the wall clock (``--rate K``, default 1 = real time; a machine that cannot keep up plays
+as fast as it can and says how far behind it fell). ``/clock`` (rosgraph_msgs/Clock) carries the
+bag's log time at ``--clock-hz`` and before every message, so a subscriber never sees a message
+stamped ahead of the clock. QoS per topic as the graph's publishers offer it (:mod:`.qos`): the
+sensor profile for the high-rate streams, latched for ephemerides, events for the rest. The player
+waits ``--wait-s`` for subscribers to match before the first message, and stops cleanly on SIGINT
+/ SIGTERM; at the end it prints one JSON line with the counts, the span and the lag.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from insgps_ros.nodes import topics
+
+CLOCK = "/clock"
+
+
+def _qos_of(topic: str) -> Any:
+    from insgps_ros.nodes import qos
+
+    if topic == topics.EPHEMERIS:
+        return qos.LATCHED
+    if topic in (topics.RAW_IMU, topics.INS_STATE, topics.IMU, topics.ODOMETRY):
+        return qos.SENSOR
+    return qos.EVENTS
+
+
+def main(argv: list[str] | None = None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+    from rosgraph_msgs.msg import Clock
+
+    from insgps_ros.io.bags.reader import open_bag
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.nodes import qos
+    from insgps_ros.nodes.msgcheck import message_class
+
+    parser = argparse.ArgumentParser(prog="insgps play")
+    parser.add_argument("bag", type=Path)
+    parser.add_argument("--rate", type=float, default=1.0, help="K times real time (default 1)")
+    parser.add_argument("--topics", nargs="*", help="topics to play (default: all in the bag)")
+    parser.add_argument("--clock-hz", type=float, default=100.0, help="/clock rate on the wall clock")
+    parser.add_argument("--wait-s", type=float, default=1.0, help="time for subscribers to match")
+    args, ros_args = parser.parse_known_args(argv)
+    if not args.rate > 0 or not args.clock_hz > 0 or args.wait_s < 0:
+        print(f"insgps play: --rate {args.rate}, --clock-hz {args.clock_hz} must be > 0, --wait-s >= 0",
+              file=sys.stderr)
+        return 2
+    try:
+        bag = open_bag(args.bag)
+        have = bag.topics
+        wanted = sorted(have) if not args.topics else list(args.topics)
+        missing = [t for t in wanted if t not in have]
+        if missing:
+            raise DataError(f"{args.bag}: no topic {', '.join(missing)}; the bag holds {sorted(have)}")
+        bag.check_types(wanted)
+        classes = {t: message_class(have[t]) for t in wanted}
+    except (DataError, ImportError, AttributeError) as err:
+        print(f"insgps play: {err}", file=sys.stderr)
+        return 2
+    for note in bag.notes:
+        print(f"insgps play: note: {note}", file=sys.stderr)
+    rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
+    node: Any = Node("player")
+    pubs = {t: node.create_publisher(classes[t], t, _qos_of(t)) for t in wanted}
+    clock_pub = node.create_publisher(Clock, CLOCK, qos.EVENTS)
+    counts = {t: 0 for t in wanted}
+    lag_max = 0.0
+    first_log = last_log = None
+
+    def clock(t_ns: int) -> None:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
+        clock_pub.publish(msg)
+
+    try:
+        time.sleep(args.wait_s)
+        wall0 = time.monotonic()
+        period = 1.0 / args.clock_hz
+        next_clock = wall0
+        for m in bag.messages(set(wanted)):
+            if not rclpy.ok():  # type: ignore[attr-defined]
+                break
+            if first_log is None:
+                first_log = m.log_time_ns
+            due = wall0 + (m.log_time_ns - first_log) / 1e9 / args.rate
+            while True:
+                now = time.monotonic()
+                if now >= due:
+                    break
+                if now >= next_clock:
+                    clock(first_log + round((now - wall0) * args.rate * 1e9))
+                    next_clock = now + period
+                time.sleep(max(0.0, min(due, next_clock) - now))
+            lag_max = max(lag_max, time.monotonic() - due)
+            clock(m.log_time_ns)
+            pubs[m.topic].publish(bytes(m.data))
+            counts[m.topic] += 1
+            last_log = m.log_time_ns
+        if last_log is not None:
+            clock(last_log)
+            time.sleep(min(1.0, args.wait_s))      # let reliable subscribers take the tail
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]
+    span = 0.0 if first_log is None or last_log is None else (last_log - first_log) / 1e9
+    print(json.dumps({"bag": str(args.bag), "messages": counts, "span_s": span, "rate": args.rate,
+                      "max_lag_s": round(lag_max, 4)}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
