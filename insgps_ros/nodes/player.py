@@ -8,8 +8,9 @@ holds (rclpy ``publish(bytes)``: no deserialization, no re-encoding), in log-tim
 time / K on the wall clock (``--rate K``, default 1 = real time; a machine that cannot keep up plays
 as fast as it can and says how far behind it fell). ``/clock`` (rosgraph_msgs/Clock) carries the
 bag's log time at ``--clock-hz`` and before every message, so a subscriber never sees a message
-stamped ahead of the clock. QoS per topic as the graph's publishers offer it (:mod:`.qos`): the
-sensor profile for the high-rate streams, latched for ephemerides, events for the rest. The player
+stamped ahead of the clock. QoS per topic as the graph's publishers offer it (:mod:`.qos`, by
+topic or type): the sensor profile for the high-rate streams, latched for ephemerides, events for
+the rest. The player
 waits ``--wait-s`` for subscribers to match before the first message, and stops cleanly on SIGINT
 / SIGTERM; at the end it prints one JSON line with the counts, the span and the lag.
 """
@@ -28,12 +29,15 @@ from insgps_ros.nodes import topics
 CLOCK = "/clock"
 
 
-def _qos_of(topic: str) -> Any:
+def _qos_of(topic: str, msgtype: str) -> Any:
+    """The graph's QoS for a topic (by name, else by type: a namespaced graph plays the same)."""
     from insgps_ros.nodes import qos
 
-    if topic == topics.EPHEMERIS:
+    latched = {topics.TYPES[topics.EPHEMERIS]}
+    sensor = {topics.TYPES[t] for t in (topics.RAW_IMU, topics.INS_STATE, topics.IMU, topics.ODOMETRY)}
+    if topic == topics.EPHEMERIS or msgtype in latched:
         return qos.LATCHED
-    if topic in (topics.RAW_IMU, topics.INS_STATE, topics.IMU, topics.ODOMETRY):
+    if topic in (topics.RAW_IMU, topics.INS_STATE, topics.IMU, topics.ODOMETRY) or msgtype in sensor:
         return qos.SENSOR
     return qos.EVENTS
 
@@ -77,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"insgps play: note: {note}", file=sys.stderr)
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
     node: Any = Node("player")
-    pubs = {t: node.create_publisher(classes[t], t, _qos_of(t)) for t in wanted}
+    pubs = {t: node.create_publisher(classes[t], t, _qos_of(t, have[t])) for t in wanted}
     clock_pub = node.create_publisher(Clock, CLOCK, qos.EVENTS)
     counts = {t: 0 for t in wanted}
     lag_max = 0.0

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import subprocess
 import sys
 import time
@@ -17,6 +18,9 @@ from insgps_ros.nodes import msgcheck, topics
 
 T0 = 1_700_000_000_000_000_000
 N_BLOCKS = 30          # 3 s of log time at 10 Hz
+# topics of this test only: other test runs on this host may share the ROS domain id (pid % 100)
+NS = f"/player_test_{os.getpid()}"
+RAW, EPH = f"{NS}/imu/raw", f"{NS}/gps/ephemeris"
 
 _SUB = r"""
 import hashlib, json, sys, time
@@ -24,7 +28,7 @@ import rclpy
 from rclpy.node import Node
 from insgps_msgs.msg import GpsEphemeris, RawImuBlock
 from rosgraph_msgs.msg import Clock
-from insgps_ros.nodes import qos, topics
+from insgps_ros.nodes import qos
 rclpy.init()
 node = Node("player_test_sub")
 got = {"raw": [], "eph": 0, "clock": []}
@@ -34,8 +38,8 @@ def on_eph(data):
     got["eph"] += 1
 def on_clock(msg):
     got["clock"].append(msg.clock.sec * 10**9 + msg.clock.nanosec)
-node.create_subscription(RawImuBlock, topics.RAW_IMU, on_raw, qos.SENSOR, raw=True)
-node.create_subscription(GpsEphemeris, topics.EPHEMERIS, on_eph, qos.LATCHED, raw=True)
+node.create_subscription(RawImuBlock, sys.argv[2], on_raw, qos.SENSOR, raw=True)
+node.create_subscription(GpsEphemeris, sys.argv[3], on_eph, qos.LATCHED, raw=True)
 node.create_subscription(Clock, "/clock", on_clock, qos.EVENTS)
 print("ready", flush=True)
 end = time.monotonic() + 40
@@ -52,19 +56,19 @@ def _bag(path: Path) -> list[str]:
     eph = msgcheck.samples()["GpsEphemeris"]
     digests = []
     with BagRecorder(path) as rec:
-        rec.write(topics.EPHEMERIS, topics.TYPES[topics.EPHEMERIS], serialize_message(eph), T0)
+        rec.write(EPH, topics.TYPES[topics.EPHEMERIS], serialize_message(eph), T0)
         for i in range(N_BLOCKS):
             raw.sequence = i
             data = serialize_message(raw)
             digests.append(hashlib.sha1(data).hexdigest())
-            rec.write(topics.RAW_IMU, topics.TYPES[topics.RAW_IMU], data, T0 + (i + 1) * 100_000_000)
+            rec.write(RAW, topics.TYPES[topics.RAW_IMU], data, T0 + (i + 1) * 100_000_000)
     return digests
 
 
 def test_bag_played_onto_the_graph_arrives_intact_at_pace(tmp_path: Path, ros_domain_env: dict[str, str]
                                                          ) -> None:
     digests = _bag(tmp_path / "bag")
-    sub = subprocess.Popen([sys.executable, "-c", _SUB, str(N_BLOCKS)], env=ros_domain_env,
+    sub = subprocess.Popen([sys.executable, "-c", _SUB, str(N_BLOCKS), RAW, EPH], env=ros_domain_env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert sub.stdout is not None and sub.stdout.readline().strip() == "ready"
@@ -79,7 +83,7 @@ def test_bag_played_onto_the_graph_arrives_intact_at_pace(tmp_path: Path, ros_do
             sub.kill()
     assert play.returncode == 0, play.stderr
     summary = json.loads(play.stdout.strip().splitlines()[-1])
-    assert summary["messages"] == {topics.EPHEMERIS: 1, topics.RAW_IMU: N_BLOCKS}
+    assert summary["messages"] == {EPH: 1, RAW: N_BLOCKS}
     assert abs(summary["span_s"] - 3.0) < 1e-9
     assert wall >= 3.0 + 3.0 / 2          # waited, then 3 s of log time at twice real time
     got = json.loads(out.strip().splitlines()[-1])
