@@ -15,10 +15,11 @@ is the effect on the rows of a unit blunder of source s (satellite s). Gate, per
    projecting the rows onto the complement of f_s (for a satellite: its DD row is dropped; for
    the reference satellite: the set is re-referenced to another satellite, the other
    satellites' rows are kept), and the test is repeated. A 50 m blunder on the reference therefore
-   costs one satellite, not the epoch. Rows without a fault matrix are dropped one at a time
-   (largest normalized innovation first). At most ``max_rejected`` sources go per epoch; when more
-   would have to, the state rather than the satellites is suspect and the whole set is rejected
-   (counted; repeated whole rejections make the caller reset from GNSS).
+   costs one satellite, not the epoch. Rows without a fault matrix come from one source (a
+   receiver's position or velocity fix, a heading) and are rejected together. At most
+   ``max_rejected`` sources go per epoch; when more would have to, the state rather than the
+   satellites is suspect and the whole set is rejected (counted; repeated whole rejections of the
+   position measurements make the caller reset from GNSS).
 
 The update is then one batch over the accepted rows with their full covariance (Joseph form,
 P = (I - K H) P (I - K H)^T + K R K^T, symmetrized). Innovations, their covariance, the normalized
@@ -174,14 +175,10 @@ def gate(
             after = set() if cur is None else set(cur.labels)
             rejected_rows.extend(sorted(before - after))
         else:
-            worst = int(np.argmax(np.abs(norm)))
-            rejected_rows.append(cur.labels[worst])
-            rows = [i for i in range(len(cur)) if i != worst]
-            cur = (
-                None
-                if not rows
-                else cur.project(np.eye(len(cur))[rows], tuple(cur.labels[i] for i in rows), [])
-            )
+            # one source for all rows (a receiver's position or velocity fix, a heading): a fix
+            # that fails in one axis is not trusted in the others
+            rejected_rows.extend(cur.labels)
+            return None, rejected_sources, rejected_rows
     return None, rejected_sources, rejected_rows
 
 

@@ -129,6 +129,7 @@ class ProcessOptions:
     initial_heading_rad: float | None = None
     initial_heading_known: bool = False
     initial_heading_sigma_rad: float | None = None
+    static_gyro_bias: bool = True        # static start: gyro drift from the mean rate
     start_ns: int | None = None  # first GNSS epoch to use (default: the first with a fix)
     end_ns: int | None = None
 
@@ -396,6 +397,8 @@ class ForwardPass:
         self.splice_at: tuple[int, int] | None = None
         self._agree = 0
         self._first_index: dict[int, int] = {}
+        self._last_fix: ReceiverFix | None = None
+        self._gsf_wanted = False
 
     # -- events -----------------------------------------------------------------------------------
 
@@ -660,6 +663,9 @@ class ForwardPass:
         p0 = initial_covariance(cfg, pos_sigma, vel_sigma, tilt_sigma, h_sigma, dcm_e_l)
         eng = InsEngine(state, p0, cfg, opt.strapdown)
         eng.set_rows(rows)
+        if static and opt.static_gyro_bias:
+            self._gyro_bias_from_static(eng, rows.omega_ib_b[seg][periods[0].first : periods[0].stop],
+                                        periods[0].duration_s, lat, dcm_e_l, known)
         self.engine = eng
         self.aligned = known
         self.aligned_at_start = known
@@ -683,19 +689,60 @@ class ForwardPass:
                 chain_break=True,
             )
         )
-        if opt.use_gsf and (not known or h_sigma > cfg.gsf_converged_sigma_rad) and fix.vel_e is not None:
-            self.gsf = YawGsf(
-                GsfSettings(
-                    cfg.gsf_models,
-                    cfg.accel_noise_mps2_per_rthz,
-                    cfg.gyro_noise_radps_per_rthz,
-                    cfg.gyro_drift_sigma_radps,
-                    cfg.gsf_tilt_sigma_rad,
-                    cfg.gsf_velocity_sigma_floor_mps,
-                ),
-                dcm_e_l.T @ (fix.vel_e - (ant.vel_e - probe.vel_e)),
-                vel_sigma,
-            )
+        self._gsf_wanted = opt.use_gsf and (not known or h_sigma > cfg.gsf_converged_sigma_rad)
+        if self._gsf_wanted:
+            if fix.vel_e is not None:
+                self._start_gsf(dcm_e_l.T @ (fix.vel_e - (ant.vel_e - probe.vel_e)), vel_sigma)
+            elif static:          # a receiver without velocity, standing still
+                self._start_gsf(np.zeros(3), cfg.initial_velocity_sigma_mps)
+
+    def _gyro_bias_from_static(self, eng: InsEngine, omega: FloatArray, seconds: float, lat: float,
+                               dcm_e_l: FloatArray, heading_known: bool) -> None:
+        """Static start: the gyro drift estimate is the mean rate minus the Earth's rotation.
+
+        With the heading unknown only the vertical part of the Earth rate is known (from the tilt),
+        so the horizontal part (Omega cos lat, 11 deg/h at 51 deg) stays in the drift's sigma, as
+        the white noise averaged over the static period does. A large turn-on bias (a MEMS unit's
+        0.1-1 deg/s) is removed before the vehicle moves instead of turning into heading error.
+        """
+        cfg = self.cfg
+        c_b_e = eng.state.dcm_e_b.T
+        earth_l = earth.OMEGA_IE_RADPS * np.array([0.0, math.cos(lat), math.sin(lat)])
+        if heading_known:
+            earth_b = c_b_e @ dcm_e_l @ earth_l
+            horizontal_var = 0.0
+        else:
+            up_b = c_b_e @ dcm_e_l[:, 2]
+            earth_b = up_b * earth_l[2]
+            horizontal_var = earth_l[1] ** 2
+        up_b = c_b_e @ dcm_e_l[:, 2]
+        bias = omega.mean(axis=0) - earth_b
+        noise_var = cfg.gyro_noise_radps_per_rthz**2 / max(seconds, 1.0)
+        p_bias = np.eye(3) * noise_var + horizontal_var * (np.eye(3) - np.outer(up_b, up_b))
+        # never claim more than the configured prior where it is smaller (a short static period)
+        prior = cfg.gyro_drift_sigma_radps**2
+        capped = np.minimum(np.diag(p_bias), prior)
+        p_bias = np.where(np.eye(3, dtype=bool), capped[:, None] * np.eye(3), p_bias)
+        eng.gyro_drift_b = eng.gyro_drift_b + bias
+        eng.reset_states(ix.GYRO, np.zeros(3))
+        eng.p[ix.GYRO, ix.GYRO] = p_bias
+        self.stats["init: gyro drift from the static period (deg/h, norm)"] = round(
+            float(np.degrees(np.linalg.norm(bias)) * 3600.0))
+
+    def _start_gsf(self, vel_l: FloatArray, sigma_mps: float) -> None:
+        cfg = self.cfg
+        self.gsf = YawGsf(
+            GsfSettings(
+                cfg.gsf_models,
+                cfg.accel_noise_mps2_per_rthz,
+                cfg.gyro_noise_radps_per_rthz,
+                cfg.gyro_drift_sigma_radps,
+                cfg.gsf_tilt_sigma_rad,
+                cfg.gsf_velocity_sigma_floor_mps,
+            ),
+            vel_l,
+            sigma_mps,
+        )
 
     # -- propagation --------------------------------------------------------------------------------
 
@@ -768,7 +815,6 @@ class ForwardPass:
         accepted_pos = any(
             r.accepted_rows and r.kind in ("dd_pseudorange", "pseudorange", "position") for r in out
         )
-        any_offered = any(r.offered_rows for r in out if r.kind != "heading")
         if accepted_pos and positioning is not None:
             self.last_mode = positioning
             self.last_num_sats = num_sats
@@ -776,9 +822,11 @@ class ForwardPass:
         elif self.last_position_update_ns is None or t_ns - self.last_position_update_ns > 1.5 * NS_PER_S:
             self.last_mode = "ins-free"
             self.last_num_sats = 0
-        if any_offered and not any(r.accepted_rows for r in out if r.kind != "heading"):
+        # the position measurement offered and rejected whole: the state, not the fix, is suspect
+        position_sets = [r for r in out if r.kind in ("dd_pseudorange", "pseudorange", "position")]
+        if position_sets and not any(r.accepted_rows for r in position_sets):
             self.rejected_in_row += 1
-        elif any_offered:
+        elif position_sets:
             self.rejected_in_row = 0
         mode = self.last_mode if self.aligned else "ins-align"
         seg = self.record.add_epoch(
@@ -855,14 +903,21 @@ class ForwardPass:
                 sets.append(self._heading_set(heading))
             return sets
 
-        if self.gsf is not None and not first:
+        if self.gsf is None and self._gsf_wanted and not self.aligned and ep.fix is not None and not first:
+            v = self._velocity_from_fixes(ep.fix)      # a position-only receiver: start when moving
+            if v is not None:
+                c_e_l = _enu(eng.state.pos_e)
+                self._start_gsf(c_e_l.T @ v[0], math.sqrt(float(np.trace(v[1])) / 3.0))
+        elif self.gsf is not None and not first:
             self._gsf_step(ep)
+        if ep.fix is not None and ep.fix.vel_e is None and self.gsf is None:
+            self._last_fix = ep.fix
         self._epoch(t, "gnss", build, ep.num_sats, positioning)
         if heading is not None:
             self.stats["epochs: heading"] += 1
             self._check_heading_alignment(heading.gps_ns)
         if self.rejected_in_row >= cfg.rejected_epochs_before_reset:
-            self._reset_from_gnss(ep, "every measurement rejected")
+            self._reset_from_gnss(ep, "position measurements rejected")
 
     def _init_clock(self, ue: meas.UndifferencedEpoch) -> None:
         """Set the receiver clock states from the residuals when unknown or after a jump (ms steering)."""
@@ -926,6 +981,8 @@ class ForwardPass:
         self.gsf_dt = 0.0
         a = meas.antenna(eng.state, cfg.lever_arm_b_m, eng.last_omega_ib_b)
         vel = _dd_velocity(ep, a.pos_e, self.gnss)
+        if vel is None and ep.fix is not None:
+            vel = self._velocity_from_fixes(ep.fix)
         if vel is None:
             return
         v_ant_l = c_e_l.T @ vel[0]
@@ -944,6 +1001,18 @@ class ForwardPass:
         elif main_sigma < cfg.gsf_converged_sigma_rad:
             self.gsf = None  # the main filter has the heading: the bank is no longer needed
             self.stats["gsf: stopped (main filter aligned)"] += 1
+
+    def _velocity_from_fixes(self, fix: ReceiverFix) -> tuple[FloatArray, FloatArray] | None:
+        """A receiver that gives positions only: the GSF's velocity from this fix and the previous one
+        (their mean velocity, dated half an interval back; sigma covers 1 m/s^2 over that lag)."""
+        prev = self._last_fix
+        self._last_fix = fix
+        if prev is None or not 0 < fix.gps_ns - prev.gps_ns <= 2 * NS_PER_S:
+            return None
+        dt = (fix.gps_ns - prev.gps_ns) / NS_PER_S
+        vel = (fix.pos_e - prev.pos_e) / dt
+        cov = (fix.pos_cov_e + prev.pos_cov_e) / dt**2 + np.eye(3) * (0.5 * dt) ** 2
+        return vel, cov
 
     def _reset_heading(self, ep: PreparedEpoch, offset: float, sigma: float) -> None:
         eng = self.engine
@@ -980,6 +1049,12 @@ class ForwardPass:
             return
         offset_pos = a.pos_e - eng.state.pos_e
         offset_vel = a.vel_e - eng.state.vel_e
+        last = self._last_fix
+        if fix.vel_e is None and ep.fix is not None and last is not None and last is not ep.fix:
+            dt_s = (ep.fix.gps_ns - last.gps_ns) / NS_PER_S
+            if 0.0 < dt_s <= 2.0:       # a position-only receiver: the velocity of its last two fixes
+                fix.vel_e = (ep.fix.pos_e - last.pos_e) / dt_s
+                fix.vel_cov = np.eye(3) * (0.5 * dt_s) ** 2
         vel = eng.state.vel_e if fix.vel_e is None else fix.vel_e - offset_vel
         eng.replace_state(StrapdownState(eng.state.gps_ns, fix.pos_e - offset_pos, vel, eng.state.q_e_b))
         pos_var = max(float(np.trace(fix.pos_cov)) / 3.0, 0.01)
