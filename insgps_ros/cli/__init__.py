@@ -1,8 +1,14 @@
 """The ``insgps`` command line.
 
 Each subcommand is a module of this package defining ``NAME``, ``HELP``, ``add_arguments(parser)``
-and ``run(args) -> int`` (exit status). Modules are discovered, so adding a subcommand is adding a
-file. Heavy imports happen inside ``run`` to keep ``insgps --help`` fast.
+and ``run(args) -> int`` (exit status), and optionally ``NODES`` (the parameter nodes it reads, for
+``--set``). Modules are discovered, so adding a subcommand is adding a file. Heavy imports happen
+inside ``run`` to keep ``insgps --help`` fast.
+
+The rules every command follows (``--version``, ``-v`` anywhere, ``--set NODE.KEY=VALUE``, exit
+status 0/1/2/130, one-line errors instead of tracebacks, Ctrl-C, atomic outputs, argument types
+with allowed ranges, ``--start``/``--end``) are in :mod:`insgps_ros.cli._helpers`; :func:`main`
+applies them to every subcommand.
 """
 
 from __future__ import annotations
@@ -13,6 +19,9 @@ import logging
 import pkgutil
 import re
 import sys
+from types import ModuleType
+
+from insgps_ros.cli import _helpers
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 # a value that starts with '-' but is a number or a comma-separated list of numbers
@@ -36,29 +45,71 @@ def join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
-def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("insgps_ros")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
     parser = argparse.ArgumentParser(prog="insgps", description="Low-cost INS/GPS navigation (ROS 2 Jazzy)")
+    parser.add_argument("--version", action="version", version=f"insgps {_version()}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                        help="debug logging")
+    common.add_argument("--set", action="append", type=_helpers.parse_set, metavar="NODE.KEY=VALUE",
+                        default=[], help="override one parameter of the command's parameter files "
+                        "(repeatable), e.g. --set mechanization.lowpass_cutoff_hz=20")
     sub = parser.add_subparsers(dest="command", required=True)
-    modules: dict[str, object] = {}
+    modules: dict[str, ModuleType] = {}
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
         module = importlib.import_module(f"{__name__}.{info.name}")
         name = module.NAME
-        sub_parser = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        sub_parser = sub.add_parser(name, help=module.HELP, description=module.HELP, parents=[common])
         module.add_arguments(sub_parser)
         modules[name] = module
     return parser, modules
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Parse, run the subcommand under the shared rules (see :mod:`insgps_ros.cli._helpers`)."""
+    from insgps_ros.io.errors import DataError
+    from insgps_ros.nav.errors import NavError
+    from insgps_ros.params.spec import ConfigError
+
     parser, modules = build_parser()
-    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:
+        print("insgps: interrupted", file=sys.stderr)
+        return _helpers.EXIT_INTERRUPTED
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     module = modules[args.command]
-    return int(module.run(args))  # type: ignore[attr-defined]
+    prog = f"insgps {args.command}"
+    try:
+        _helpers.check_sets(args, tuple(getattr(module, "NODES", ())))
+        return int(module.run(args))
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted (no output written)", file=sys.stderr)
+        return _helpers.EXIT_INTERRUPTED
+    except _helpers.UsageError as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return _helpers.EXIT_USAGE
+    except ConfigError as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return _helpers.EXIT_USAGE
+    except (DataError, NavError) as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return _helpers.EXIT_FAILED
+    except BrokenPipeError:                 # e.g. piped into head: not an error of the command
+        return _helpers.EXIT_FAILED
 
 
 if __name__ == "__main__":

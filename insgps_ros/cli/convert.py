@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import logging
-from pathlib import Path
+from collections.abc import Mapping
 
 NAME = "convert"
 HELP = "convert a UBX or RTCM 3 log to RINEX 3.04 observation / navigation files"
@@ -19,9 +19,12 @@ log = logging.getLogger("insgps.convert")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("log", type=Path, help="UBX or RTCM 3 log file")
-    parser.add_argument("--rinex-obs", type=Path, help="RINEX 3 observation file to write")
-    parser.add_argument("--rinex-nav", type=Path, help="RINEX 3 GPS navigation file to write")
+    from insgps_ros.cli._helpers import add_time_window, input_file, output_file
+
+    parser.add_argument("log", type=input_file, help="UBX or RTCM 3 log file")
+    parser.add_argument("--rinex-obs", type=output_file, help="RINEX 3 observation file to write")
+    parser.add_argument("--rinex-nav", type=output_file, help="RINEX 3 GPS navigation file to write")
+    add_time_window(parser, "observation epochs written")
     parser.add_argument("--systems", default="GRECJSI",
                         help="RINEX system letters to write (default: all the log has)")
     parser.add_argument("--marker", help="MARKER NAME (default: the log's file name)")
@@ -35,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from insgps_ros.cli._helpers import time_window
     from insgps_ros.io.errors import DataError
     from insgps_ros.io.receivers.decoder import ReceiverDecoder
     from insgps_ros.io.receivers.logs import file_reference_gps_ns
@@ -81,6 +85,17 @@ def run(args: argparse.Namespace) -> int:
         for record in decoder.flush():
             if isinstance(record, ObservationEpoch):
                 epochs.append(record)
+        window = time_window(args)
+        if not window.is_open:
+            epochs = list(window.select(epochs, lambda e: e.gps_ns))
+        held = (f"it held {decoder.frames.stats.bytes_in} bytes, frames "
+                f"{_counts(decoder.frames.stats.frames)}, {len(epochs)} observation epochs"
+                f"{f' in {window}' if not window.is_open else ''}, {len(ephemerides)} GPS ephemerides")
+        wanted = [e for e in epochs if any(o.system in systems for o in e.observations)]
+        if args.rinex_obs is not None and not wanted:
+            raise DataError(f"{args.log}: no observations of the systems {args.systems} to convert ({held})")
+        if args.rinex_nav is not None and not ephemerides:
+            raise DataError(f"{args.log}: no GPS ephemerides to convert ({held})")
         approx = position if position is not None else fallback
         info = ObsHeaderInfo(
             marker_name=args.marker or args.log.stem, marker_type=args.marker_type,
@@ -105,6 +120,11 @@ def run(args: argparse.Namespace) -> int:
         log.error("%s: %s", args.log, err)
         return 1
     skipped = decoder.skipped()
-    print(f"{args.log}: {decoder.frames.stats.bytes_in} bytes, frames {dict(decoder.frames.stats.frames)}, "
-          f"skipped {skipped or 'nothing'}")
+    skipped_text = _counts(skipped) if skipped else "nothing"
+    frames = _counts(decoder.frames.stats.frames)
+    print(f"{args.log}: {decoder.frames.stats.bytes_in} bytes, frames {frames}, skipped {skipped_text}")
     return 0
+
+
+def _counts(counts: Mapping[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) or "none"

@@ -24,9 +24,13 @@ import argparse
 import logging
 import math
 import sys
-from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from insgps_ros.nav.gnss.types import ObservationEpoch
 
 NAME = "gnss"
+NODES = ("gnss",)
 HELP = "GNSS-only solution (single point or DGPS with DD-Doppler velocity) to a trajectory CSV"
 log = logging.getLogger("insgps.gnss")
 
@@ -45,20 +49,50 @@ def ecef_triplet(text: str) -> tuple[float, float, float]:
     return x, y, z
 
 
+def llh_triplet(text: str) -> tuple[float, float, float]:
+    """'LAT,LON,H' (degrees, degrees, metres above the WGS-84 ellipsoid) -> ECEF metres (argparse type)."""
+    from insgps_ros.nav import earth
+
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(
+            f"expected LAT,LON,H (degrees, degrees, ellipsoidal metres), got {text!r}")
+    try:
+        lat, lon, h = (float(p) for p in parts)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"not a number in {text!r}: {err}") from err
+    if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
+        raise argparse.ArgumentTypeError(f"latitude {lat:g} in {text!r} not allowed; -90..90 degrees")
+    if not (math.isfinite(lon) and -180.0 <= lon <= 360.0):
+        raise argparse.ArgumentTypeError(f"longitude {lon:g} in {text!r} not allowed; -180..360 degrees")
+    if not (math.isfinite(h) and -1000.0 <= h <= 20000.0):
+        raise argparse.ArgumentTypeError(
+            f"height {h:g} in {text!r} not allowed; -1000..20000 m (ellipsoidal)")
+    x, y, z = earth.geodetic_to_ecef(math.radians(lat), math.radians(lon), h)
+    return float(x), float(y), float(z)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--remote", required=True, type=Path, help="remote (vehicle) observations")
-    parser.add_argument("--nav", required=True, type=Path, action="append",
+    from insgps_ros.cli._helpers import add_time_window, input_file, output_file, text_file
+
+    parser.add_argument("--remote", required=True, type=input_file, help="remote (vehicle) observations")
+    parser.add_argument("--nav", required=True, type=input_file, action="append",
                         help="broadcast navigation: RINEX nav or a receiver log; may be given several "
                              "times (one file per system, or mixed)")
-    parser.add_argument("--master", type=Path, help="master (base) observations, for DGPS")
-    parser.add_argument("--master-position", type=ecef_triplet, metavar="X,Y,Z",
-                        help="master ECEF position in metres (default: the master file's header position)")
+    parser.add_argument("--master", type=input_file, help="master (base) observations, for DGPS")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--master-position", type=ecef_triplet, metavar="X,Y,Z",
+                       help="master ECEF position in metres (default: the master file's header position)")
+    where.add_argument("--master-llh", type=llh_triplet, metavar="LAT,LON,H", dest="master_position",
+                       help="master position as latitude, longitude (degrees) and ellipsoidal height (m)")
     parser.add_argument("--mode", choices=("spp", "dgps"), help="default: dgps with --master, else spp")
-    parser.add_argument("--out", required=True, type=Path, help="output trajectory CSV")
-    parser.add_argument("--config", type=Path, help="parameter file (default: config/gnss.yaml)")
+    add_time_window(parser, "remote epochs")
+    parser.add_argument("--out", required=True, type=output_file, help="output trajectory CSV")
+    parser.add_argument("--config", type=text_file, help="parameter file (default: config/gnss.yaml)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from insgps_ros.cli._helpers import overrides, time_window
     from insgps_ros.flows.gnss import solve_gnss, summary_skipped
     from insgps_ros.io.errors import DataError
     from insgps_ros.io.trajectory.csv import write_trajectory
@@ -71,9 +105,11 @@ def run(args: argparse.Namespace) -> int:
     if args.master_position is not None and args.master is None:
         print("insgps gnss: --master-position needs --master (the base observations)", file=sys.stderr)
         return 2
+    window = time_window(args)
     try:
-        settings = load_gnss_settings(args.config)
-        result = solve_gnss(settings, args.remote, args.nav, args.master, args.master_position, args.mode)
+        settings = load_gnss_settings(args.config, overrides(args, "gnss"))
+        result = solve_gnss(settings, args.remote, args.nav, args.master, args.master_position, args.mode,
+                            select=None if window.is_open else lambda epochs: window.select(epochs, _time))
         for warning in result.warnings:
             log.warning("%s", warning)
         write_trajectory(args.out, result.rows, result.comments)
@@ -86,3 +122,7 @@ def run(args: argparse.Namespace) -> int:
           f"DGPS fell back to SPP at {stats.fallback_spp}; remote epochs without master: "
           f"{stats.pairing.remote_unpaired}; skipped: {summary_skipped(stats)})")
     return 0
+
+
+def _time(epoch: ObservationEpoch) -> int:
+    return epoch.gps_ns

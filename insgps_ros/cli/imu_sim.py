@@ -16,35 +16,40 @@ from __future__ import annotations
 
 import argparse
 import logging
-from pathlib import Path
 
 NAME = "imu-sim"
+NODES = ("imu_sim", "imu_sampler")
 HELP = "simulate MotionPak IMU samples along a trajectory (IMU CSV + truth trajectory CSV)"
 log = logging.getLogger("insgps.imu_sim")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from insgps_ros.cli._helpers import integer, number, output_file, text_file
+
     parser.add_argument("--scenario", choices=("van", "aircraft", "static"), default="van")
-    parser.add_argument("--minutes", type=float, default=10.0, help="duration (van: any; aircraft: 10)")
-    parser.add_argument("--imu", type=Path, required=True, help="IMU CSV to write")
-    parser.add_argument("--truth", type=Path, required=True, help="truth trajectory CSV to write")
+    parser.add_argument("--minutes", type=number(0.0, 24 * 60.0, above=True, unit="min"), default=10.0,
+                        help="duration (van: any; aircraft: 10)")
+    parser.add_argument("--imu", type=output_file, required=True, help="IMU CSV to write")
+    parser.add_argument("--truth", type=output_file, required=True, help="truth trajectory CSV to write")
     parser.add_argument("--units", choices=("volts", "engineering"), default="volts")
     parser.add_argument("--ideal", action="store_true", help="no sensor errors at all")
-    parser.add_argument("--seed", type=int, default=None, help="override the model's seed")
-    parser.add_argument("--power-on-minutes", type=float, default=0.0,
+    parser.add_argument("--seed", type=integer(0), default=None, help="override the model's seed")
+    parser.add_argument("--power-on-minutes", type=number(0.0, unit="min"), default=0.0,
                         help="time since power-on at the start")
-    parser.add_argument("--config", type=Path, default=None,
+    parser.add_argument("--config", type=text_file, default=None,
                         help="sensor model (default config/imu_sim.yaml)")
-    parser.add_argument("--channels", type=Path, default=None,
+    parser.add_argument("--channels", type=text_file, default=None,
                         help="channel calibration and DAQ (default config/imu_sampler.yaml)")
-    parser.add_argument("--truth-rate-hz", type=float, default=64.0)
-    parser.add_argument("--start-week", type=int, default=2300)
-    parser.add_argument("--start-tow", type=float, default=345_600.0)
+    parser.add_argument("--truth-rate-hz", type=number(0.0, 1000.0, above=True, unit="Hz"), default=64.0)
+    parser.add_argument("--start-week", type=integer(0, 10000), default=2300)
+    parser.add_argument("--start-tow", type=number(0.0, 604800.0, below=True, unit="s of week"),
+                        default=345_600.0)
 
 
 def run(args: argparse.Namespace) -> int:
 
 
+    from insgps_ros.cli._helpers import overrides
     from insgps_ros.io.atomic import atomic_output
     from insgps_ros.io.errors import DataError
     from insgps_ros.io.imu.csv import ImuCsvWriter
@@ -63,12 +68,12 @@ def run(args: argparse.Namespace) -> int:
             traj = tr.aircraft_trajectory(start_gps_ns=start_ns)
         else:
             traj = tr.static_trajectory(args.minutes * 60.0, start_gps_ns=start_ns)
-        overrides = {} if args.seed is None else {"seed": args.seed}
+        sim_overrides = overrides(args, "imu_sim") | ({} if args.seed is None else {"seed": args.seed})
         if args.ideal:
             model = mp.MotionPakModel.ideal()
         else:
-            model = imu_sim.load_motionpak_model(args.config, overrides)
-        channels, daq = imu_sampler.load_channels(args.channels)
+            model = imu_sim.load_motionpak_model(args.config, sim_overrides)
+        channels, daq = imu_sampler.load_channels(args.channels, overrides(args, "imu_sampler"))
         power_on = start_ns - round(args.power_on_minutes * 60.0 * NS_PER_S)
         sim = mp.MotionPakSimulator(model, channels, None if args.ideal else daq, power_on)
         volts = args.units == "volts"

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -27,41 +26,58 @@ if TYPE_CHECKING:
     from insgps_ros.nav.gnss.types import FloatArray
 
 NAME = "ins"
+NODES = ("mechanization", "imu_sampler")
 HELP = "free-inertial navigation from an IMU CSV and an initial state (compensation + e-frame strapdown)"
 log = logging.getLogger("insgps.ins")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--imu", type=Path, required=True, help="IMU CSV (engineering units or volts)")
-    parser.add_argument("--initial", type=Path, required=True, help="trajectory CSV giving the initial state")
-    parser.add_argument("--start-tow", type=float, default=None,
-                        help="start at this GPS time of week (s) of the initial file; default its first row")
-    parser.add_argument("--seconds", type=float, default=None,
-                        help="navigate this long (s); default: to the end")
-    parser.add_argument("--out", type=Path, required=True, help="output trajectory CSV (64 Hz)")
-    parser.add_argument("--config", type=Path, default=None,
+    from insgps_ros.cli._helpers import add_time_window, number, output_file, text_file
+
+    parser.add_argument("--imu", type=text_file, required=True, help="IMU CSV (engineering units or volts)")
+    parser.add_argument("--initial", type=text_file, required=True,
+                        help="trajectory CSV giving the initial state")
+    add_time_window(parser, "navigation (--start: the initial epoch, interpolated in --initial)")
+    parser.add_argument("--start-tow", type=number(0.0, 604800.0, below=True, unit="s of week"), default=None,
+                        help="the same as --start with seconds of week")
+    parser.add_argument("--seconds", type=number(0.0, above=True, unit="s"), default=None,
+                        help="navigate this long (s); default: to the end (or --end)")
+    parser.add_argument("--out", type=output_file, required=True, help="output trajectory CSV (64 Hz)")
+    parser.add_argument("--config", type=text_file, default=None,
                         help="mechanization parameters: compensation and strapdown "
                              "(default config/mechanization.yaml)")
-    parser.add_argument("--channels", type=Path, default=None,
+    parser.add_argument("--channels", type=text_file, default=None,
                         help="volts -> units calibration of the unit, node imu_sampler "
                              "(default config/imu_sampler.yaml)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from insgps_ros.cli._helpers import UsageError, overrides, time_window
     from insgps_ros.flows.ins import InsProgress, free_inertial, initial_state
     from insgps_ros.io.errors import DataError
     from insgps_ros.io.trajectory.csv import open_trajectory, read_trajectory
     from insgps_ros.nav.errors import NavError
-    from insgps_ros.nav.gpstime import NS_PER_S
+    from insgps_ros.nav.gpstime import NS_PER_S, NS_PER_WEEK
     from insgps_ros.params import imu_sampler, mechanization
 
+    window = time_window(args)
+    if window.start is not None and args.start_tow is not None:
+        raise UsageError("give --start or --start-tow, not both")
+    if window.end is not None and args.seconds is not None:
+        raise UsageError("give --end or --seconds, not both")
     progress = InsProgress()
     try:
-        mech = mechanization.load_mechanization(args.config)
-        channels, _ = imu_sampler.load_channels(args.channels)
+        mech = mechanization.load_mechanization(args.config, overrides(args, "mechanization"))
+        channels, _ = imu_sampler.load_channels(args.channels, overrides(args, "imu_sampler"))
         truth = read_trajectory(args.initial)
-        state = initial_state(truth, args.initial, args.start_tow)
-        end_ns = None if args.seconds is None else state.gps_ns + round(args.seconds * NS_PER_S)
+        first_ns = int(truth.gps_ns[0]) if len(truth) else 0
+        start_ns, end_ns = window.bounds(first_ns)
+        start_tow = args.start_tow if start_ns is None else (start_ns % NS_PER_WEEK) / NS_PER_S
+        state = initial_state(truth, args.initial, start_tow)
+        if args.seconds is not None:
+            end_ns = state.gps_ns + round(args.seconds * NS_PER_S)
+        if end_ns is not None and end_ns <= state.gps_ns:
+            raise UsageError(f"--end {window.end} is not after the initial epoch")
         comments = [f"insgps ins: free-inertial from {args.initial} at GPS ns {state.gps_ns}",
                     f"IMU {args.imu}; mechanization {args.config or 'config/mechanization.yaml'}",
                     "time tags: end of each 64 Hz interval, low-pass delay removed"]

@@ -12,31 +12,40 @@ from __future__ import annotations
 import argparse
 import logging
 import threading
-from pathlib import Path
 
 NAME = "receiver-sim"
+NODES = ("receiver_sim", "gnss_sim", "gnss")
 HELP = "simulated UBX vehicle and RTCM 3 base receivers on a pty, TCP ports or files"
 log = logging.getLogger("insgps.receiver_sim")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--nav", type=Path, required=True,
+    from insgps_ros.cli._helpers import input_file, integer, number, output_file
+
+    parser.add_argument("--nav", type=input_file, required=True,
                         help="broadcast ephemerides (RINEX nav, UBX or RTCM 3 log)")
-    parser.add_argument("--seconds", type=float, default=60.0, help="length of the simulation (s)")
-    parser.add_argument("--start-tow", type=float, help="start, GPS seconds of week of the ephemerides' "
-                        "week (default: the median toe)")
+    parser.add_argument("--seconds", type=number(0.0, 86400.0, above=True, unit="s"), default=60.0,
+                        help="length of the simulation (s)")
+    parser.add_argument("--start-tow", type=number(0.0, 604800.0, below=True, unit="s of week"),
+                        help="start, GPS seconds of week of the ephemerides' week (default: the median toe)")
     parser.add_argument("--vehicle-pty", action="store_true", help="stream the vehicle UBX to a new pty")
-    parser.add_argument("--vehicle-tcp", type=int, help="serve the vehicle UBX on this TCP port (0: any)")
-    parser.add_argument("--base-tcp", type=int, help="serve the base RTCM 3 on this TCP port (0: any)")
-    parser.add_argument("--vehicle-file", type=Path, help="write the vehicle UBX to this file (no pacing)")
-    parser.add_argument("--base-file", type=Path, help="write the base RTCM 3 to this file (no pacing)")
-    parser.add_argument("--realtime-factor", type=float, help="override config realtime_factor")
+    parser.add_argument("--vehicle-tcp", type=integer(0, 65535),
+                        help="serve the vehicle UBX on this TCP port (0: any)")
+    parser.add_argument("--base-tcp", type=integer(0, 65535),
+                        help="serve the base RTCM 3 on this TCP port (0: any)")
+    parser.add_argument("--vehicle-file", type=output_file,
+                        help="write the vehicle UBX to this file (no pacing)")
+    parser.add_argument("--base-file", type=output_file,
+                        help="write the base RTCM 3 to this file (no pacing)")
+    parser.add_argument("--realtime-factor", type=number(0.0, above=True),
+                        help="override realtime_factor (as --set receiver_sim.realtime_factor=...)")
 
 
 def run(args: argparse.Namespace) -> int:
     import dataclasses
     import os
 
+    from insgps_ros.cli._helpers import overrides
     from insgps_ros.flows.receiver_sim import simulate_receivers
     from insgps_ros.io.atomic import atomic_binary_output
     from insgps_ros.io.errors import DataError
@@ -51,11 +60,11 @@ def run(args: argparse.Namespace) -> int:
         log.error("no output: give --vehicle-pty, --vehicle-tcp, --base-tcp, --vehicle-file or --base-file")
         return 2
     try:
-        cfg = load_sim_receiver_config()
+        cfg = load_sim_receiver_config(overrides=overrides(args, "receiver_sim"))
         if args.realtime_factor:
             cfg = dataclasses.replace(cfg, realtime_factor=args.realtime_factor)
-        sim = simulate_receivers(args.nav, args.seconds, cfg, load_simulation_config(), load_gnss_settings(),
-                                 args.start_tow)
+        sim = simulate_receivers(args.nav, args.seconds, cfg, load_simulation_config(overrides=overrides(
+            args, "gnss_sim")), load_gnss_settings(overrides=overrides(args, "gnss")), args.start_tow)
         for path, messages in ((args.vehicle_file, sim.vehicle), (args.base_file, sim.base)):
             if path is not None:
                 with atomic_binary_output(path) as fh:

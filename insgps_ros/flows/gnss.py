@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -31,7 +31,7 @@ from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.pipeline import EpochSolution, PipelineStats, dgps_solutions, spp_solutions
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.solutions import cov_enu
-from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris, ReceiverRole
+from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris, ObservationEpoch, ReceiverRole
 from insgps_ros.params.gnss import GnssSettings
 
 log = logging.getLogger(__name__)
@@ -127,8 +127,12 @@ def master_position(master: Path, given_e: Sequence[float] | None) -> tuple[Floa
 
 
 def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path], master: Path | None = None,
-               master_pos_e: Sequence[float] | None = None, mode: Mode | None = None) -> GnssResult:
-    """SPP (no master) or DGPS with DD-Doppler velocity over whole files; rows for every epoch solved."""
+               master_pos_e: Sequence[float] | None = None, mode: Mode | None = None,
+               select: Callable[[Iterable[ObservationEpoch]], Iterable[ObservationEpoch]] | None = None
+               ) -> GnssResult:
+    """SPP (no master) or DGPS with DD-Doppler velocity over whole files; rows for every epoch solved.
+
+    ``select``: which remote epochs to solve (a time window), default all."""
     mode = mode or ("dgps" if master is not None else "spp")
     if mode == "dgps" and master is None:
         raise DataError("DGPS needs master (base) observations")
@@ -141,7 +145,10 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
     systems = tuple(s.system for s in settings.solver.systems())     # what the solvers use
     if not any(system in systems for system, _ in store.satellites):
         raise DataError(f"{nav_names}: no usable {'/'.join(s.name for s in systems)} ephemeris")
-    remote_epochs = gnss_files.load_observation_epochs(remote, ReceiverRole.REMOTE, "remote", systems)
+    remote_epochs: Iterable[ObservationEpoch] = gnss_files.load_observation_epochs(
+        remote, ReceiverRole.REMOTE, "remote", systems)
+    if select is not None:
+        remote_epochs = select(remote_epochs)
     stats = PipelineStats()
     comments = [f"insgps gnss --mode {mode}: remote {remote}, nav {nav_names}"]
     master_pos: FloatArray | None = None

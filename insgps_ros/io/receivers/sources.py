@@ -11,6 +11,7 @@ Which source each receiver role uses, baud rates and timeouts: config/gps_parser
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 from pathlib import Path
@@ -84,14 +85,20 @@ class _SocketSource:
         self._sock.settimeout(None)
         self._file: socket.SocketIO = self._sock.makefile("rb", buffering=0)  # read(n): what is there
         self.name = f"tcp:{host}:{port}"
+        self._closed = threading.Event()
 
     def read(self, n: int) -> bytes:
         try:
             return self._file.read(n) or b""
-        except OSError as err:
+        except (OSError, ValueError) as err:
+            if self._closed.is_set():       # closed under a read (a timer, another thread): the end
+                return b""
             raise DataError(f"{self.name}: {err}") from err
 
     def close(self) -> None:
+        self._closed.set()
+        with contextlib.suppress(OSError):
+            self._sock.shutdown(socket.SHUT_RDWR)     # wakes a blocked read with b""
         self._file.close()
         self._sock.close()
 
@@ -118,12 +125,15 @@ class _FileSource:
         except OSError as err:
             raise DataError(f"{path}: cannot open receiver log: {err}") from err
         self.name = path
+        self._lock = threading.Lock()
 
     def read(self, n: int) -> bytes:
-        return self._fh.read(n)
+        with self._lock:                    # close() waits for a read in progress
+            return b"" if self._fh.closed else self._fh.read(n)
 
     def close(self) -> None:
-        self._fh.close()
+        with self._lock:
+            self._fh.close()
 
 
 def open_source(spec: str, baud: int, timeout_s: float, connect_timeout_s: float,

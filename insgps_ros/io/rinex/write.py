@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
 from insgps_ros.nav.gnss import signals
 from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch, SignalObservation
@@ -135,10 +136,10 @@ def _write_to(out: Path | TextIO, kind: str, write: Callable[[TextIO], None]) ->
         write(out)
         return
     try:
-        with out.open("w", encoding="ascii", newline="\n") as fh:
+        with atomic_output(out) as fh:        # complete or absent: a failed write leaves nothing
             write(fh)
-    except OSError as err:
-        raise DataError(f"{out}: cannot write RINEX {kind} file: {err}") from err
+    except DataError as err:
+        raise DataError(f"cannot write RINEX {kind} file: {err}") from err
 
 
 def _write_obs(fh: TextIO, epochs: list[ObservationEpoch], info: ObsHeaderInfo,
