@@ -88,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
         log.error("%s", err)
         return 2
     assert progress.last_ns is not None and progress.last_pos_e is not None
+    if progress.gap is not None:
+        log.warning("%s", progress.gap)
     _report(args, truth, progress.rows, state.gps_ns, progress.last_ns, progress.last_pos_e)
     return 0
 

@@ -13,9 +13,10 @@ and the DGPS result inherits its error. A given position further than
 
 from __future__ import annotations
 
+import datetime as dt
 import logging
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -32,6 +33,7 @@ from insgps_ros.nav.gnss.pipeline import EpochSolution, PipelineStats, dgps_solu
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.solutions import cov_enu
 from insgps_ros.nav.gnss.types import FloatArray, GpsEphemeris, ObservationEpoch, ReceiverRole
+from insgps_ros.nav.gpstime import NS_PER_S, to_unix_ns
 from insgps_ros.params.gnss import GnssSettings
 
 log = logging.getLogger(__name__)
@@ -149,6 +151,16 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         remote, ReceiverRole.REMOTE, "remote", systems)
     if select is not None:
         remote_epochs = select(remote_epochs)
+    seen: list[int] = []
+
+    def observed(epochs: Iterable[ObservationEpoch]) -> Iterator[ObservationEpoch]:
+        for epoch in epochs:
+            if not seen:
+                seen.append(epoch.gps_ns)
+            seen[1:] = [epoch.gps_ns]
+            yield epoch
+
+    remote_epochs = observed(remote_epochs)
     stats = PipelineStats()
     comments = [f"insgps gnss --mode {mode}: remote {remote}, nav {nav_names}"]
     master_pos: FloatArray | None = None
@@ -165,9 +177,25 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         solutions = spp_solutions(remote_epochs, store, settings.solver, broadcast.iono, stats)
     rows = gnss_rows(solutions)
     if len(rows) == 0:
+        if not seen:
+            raise DataError(f"{remote}: no GPS observation epoch" + (" in the time window" if select else ""))
+        toes = [e.toe_gps_ns for e in broadcast.ephemerides]
+        valid = (min(toes) - FIT_HALF_NS, max(toes) + FIT_HALF_NS)
+        if seen[-1] < valid[0] or seen[0] > valid[1]:
+            raise DataError(f"{nav_names}: its ephemerides are valid {_span(*valid)}, the observations of {remote} "
+                            f"are {_span(seen[0], seen[-1])}: a navigation file of another date?")
         raise DataError(f"{remote}: no epoch could be solved ({stats.epochs} epochs read; "
                         f"{summary_skipped(stats)})")
     return GnssResult(mode, rows, stats, master_pos, source, broadcast.iono_source, comments, warnings)
+
+
+FIT_HALF_NS = 2 * 3600 * NS_PER_S       # half the standard 4 h fit interval
+
+
+def _span(first_ns: int, last_ns: int) -> str:
+    def utc(t: int) -> str:
+        return dt.datetime.fromtimestamp(to_unix_ns(t) / NS_PER_S, tz=dt.UTC).strftime("%Y-%m-%d %H:%M")
+    return f"{utc(first_ns)} .. {utc(last_ns)} UTC"
 
 
 def summary_skipped(stats: PipelineStats) -> str:

@@ -6,8 +6,10 @@ them refused); :func:`free_inertial` streams the IMU file through the compensati
 10:1 average, calibration) and the e-frame strapdown without aiding and yields the 64 Hz rows in
 the trajectory layout (``solution`` ``ins-free``, no sigmas: free inertial navigation has no
 covariance here). Rows are stamped at the ends of the compensation intervals (GPS time,
-delay-corrected). The IMU data must start at or before the initial epoch and be gap-free (a gap
-or a bad line is a DataError naming file and line).
+delay-corrected). The IMU data must start at or before the initial epoch; a bad line is a
+DataError naming file and line. A gap in the samples ends the navigation there (free-inertial
+navigation cannot bridge missing rates): the rows up to it are kept and ``InsProgress.gap`` says
+where and how long.
 """
 
 from __future__ import annotations
@@ -89,6 +91,7 @@ class InsProgress:
     first_imu_ns: int | None = None
     last_ns: int | None = None
     last_pos_e: FloatArray | None = None
+    gap: str | None = None          # where a gap in the IMU data ended the navigation
 
 
 def free_inertial(imu: Path, state: sd.StrapdownState, mech: MechanizationConfig,
@@ -109,12 +112,20 @@ def free_inertial(imu: Path, state: sd.StrapdownState, mech: MechanizationConfig
                 raise DataError(f"{imu}: IMU data start at {to_week_tow(progress.first_imu_ns)}, after the "
                                 f"initial epoch {to_week_tow(t0)} (week, tow s)")
         off = np.abs(np.diff(block.gps_ns) - period) > mech.tolerance_ns
+        samples, times = block.samples, block.gps_ns
         if np.any(off):
             i = int(np.argmax(off)) + 1
-            raise DataError(f"{imu}:{block.lines[i]}: gap or jitter in the {1e9 / period:g} Hz "
-                            f"samples ({(block.gps_ns[i] - block.gps_ns[i - 1]) / period:.3f} periods)")
+            steps = (block.gps_ns[i] - block.gps_ns[i - 1]) / period
+            problem = (f"{imu}:{block.lines[i]}: gap or jitter in the {1e9 / period:g} Hz samples "
+                       f"({steps:.3f} periods)")
+            if progress.rows == 0 and i <= mech.design.average:
+                raise DataError(problem)
+            # free-inertial navigation cannot bridge missing data: navigate to the gap, say so
+            progress.gap = (f"{problem}; navigation ends at the last sample before it "
+                            f"(line {block.lines[i - 1]})")
+            samples, times = block.samples[:i], block.gps_ns[:i]
         try:
-            comp = chain.process(int(block.gps_ns[0]), block.samples)
+            comp = chain.process(int(times[0]), samples)
         except NavError as err:
             raise DataError(f"{imu}:{block.lines[0]}: {err}") from err
         hist = mechanizer.process(comp.gps_ns_end, comp.omega_ib_b, comp.f_b, comp.dt_ns)
@@ -128,7 +139,7 @@ def free_inertial(imu: Path, state: sd.StrapdownState, mech: MechanizationConfig
             j = int(np.flatnonzero(keep)[-1])
             progress.last_ns = int(hist.gps_ns[j])
             progress.last_pos_e = hist.pos_e[j].copy()
-        if end_ns is not None and len(hist) and hist.gps_ns[-1] > end_ns:
+        if (end_ns is not None and len(hist) and hist.gps_ns[-1] > end_ns) or progress.gap is not None:
             break
     if progress.first_imu_ns is None:
         raise DataError(f"{imu}: no IMU samples")

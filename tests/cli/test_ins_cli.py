@@ -97,9 +97,17 @@ def test_refusals_name_the_file(ideal_run: Path, tmp_path: Path, caplog: pytest.
     # a dropped sample: named by file and line
     gap = tmp_path / "gap.csv"
     gap.write_text("\n".join(lines[:500] + lines[501:3000]) + "\n")
-    assert main(["ins", "--imu", str(gap), "--initial", truth, *common]) == 2
-    assert "gap.csv:501: gap or jitter in the 640 Hz samples (2.000 periods)" in caplog.text
-    assert not (tmp_path / "x.csv").exists() and not list(tmp_path.glob(".*partial"))   # nothing half-written
+    assert main(["ins", "--imu", str(gap), "--initial", truth, *common]) == 0    # usable up to the gap
+    assert "gap.csv:501: gap or jitter in the 640 Hz samples (2.000 periods); navigation ends" in caplog.text
+    kept = read_trajectory(tmp_path / "x.csv")
+    assert 0 < (kept.gps_ns[-1] - kept.gps_ns[0]) / 1e9 < 499 / 640
+    (tmp_path / "x.csv").unlink()
+    # a gap at the very start leaves nothing to navigate: refused, and nothing half-written
+    early = tmp_path / "early.csv"
+    early.write_text("\n".join(lines[:3] + lines[4:3000]) + "\n")
+    assert main(["ins", "--imu", str(early), "--initial", truth, *common]) == 2
+    assert "early.csv:4: gap or jitter" in caplog.text
+    assert not (tmp_path / "x.csv").exists() and not list(tmp_path.glob(".*partial"))
     bad_cfg = tmp_path / "bad.yaml"
     bad_cfg.write_text(mechanization_file(lowpass_cutoff_hz=400.0))
     assert main(["ins", "--imu", imu, "--initial", truth, "--out", str(tmp_path / "y.csv"),

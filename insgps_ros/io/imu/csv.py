@@ -10,7 +10,8 @@ the header (columns found by name; extra columns are ignored):
 Body axes are the thesis b frame (x right, y forward, z up); values as the sensor outputs them,
 errors included. Blocks carry GPS ns times, the 7 channels (rad/s, m/s^2, °C for engineering;
 volts unchanged) and each row's line number. A malformed line, a non-finite value or a time that
-does not increase is a DataError naming the file and line. Reading is chunked (numpy parses a
+does not increase is a DataError naming the file and line. An engineering file's ``temp_C`` may be
+empty (an IMU without a temperature channel): it reads as NaN. Reading is chunked (numpy parses a
 chunk of lines at once; on failure the chunk is re-read line by line to name the bad line).
 """
 
@@ -71,7 +72,7 @@ def _parse_slow(path: Path, lines: list[tuple[int, str]], ncols: int, idx: list[
             raise DataError(f"{path}:{lineno}: {len(cells)} cells, header has {ncols}")
         for c, i in enumerate(idx):
             try:
-                out[r, c] = float(cells[i])
+                out[r, c] = float(cells[i]) if cells[i].strip() else math.nan
             except ValueError as err:
                 raise DataError(f"{path}:{lineno}: column {i + 1}: not a number: "
                                 f"{cells[i].strip()!r}") from err
@@ -170,7 +171,10 @@ def _parse_lines(path: Path, lines: list[tuple[int, str]], ncols: int, idx: list
 
 def _finish(path: Path, values: FloatArray, line_nos: IntArray, units: Units, last_ns: int | None,
             last_line: int) -> ImuBlock:
-    bad = ~np.isfinite(values).all(axis=1)
+    # an engineering file's temperature may be empty: the IMU has no temperature channel (NaN; a
+    # calibration with temperature terms then refuses the file, see compensation.compensate)
+    checked = values[:, :8] if units == "engineering" else values
+    bad = ~np.isfinite(checked).all(axis=1)
     if np.any(bad):
         i = int(np.argmax(bad))
         raise DataError(f"{path}:{line_nos[i]}: non-finite value in {values[i].tolist()}")
@@ -213,5 +217,5 @@ class ImuCsvWriter:
         rows = []
         for w, t, v in zip(week.tolist(), tow_ns.tolist(), vals.tolist(), strict=True):
             sec, frac = divmod(t, NS_PER_S)
-            rows.append(f"{w},{sec}.{frac:09d}," + ",".join(f"{x:.10g}" for x in v))
+            rows.append(f"{w},{sec}.{frac:09d}," + ",".join("" if x != x else f"{x:.10g}" for x in v))
         self._out.write("\n".join(rows) + ("\n" if rows else ""))

@@ -273,6 +273,11 @@ class SensorCompensation:
         object.__setattr__(self, "gyro_inverse", np.linalg.inv(np.eye(3) + self.gyro_error))
         object.__setattr__(self, "accel_inverse", np.linalg.inv(np.eye(3) + self.accel_error))
 
+    @property
+    def temperature_dependent(self) -> bool:
+        """Whether any polynomial has a term of degree >= 1."""
+        return bool(np.any(self.gyro_drift_poly[:, 1:]) or np.any(self.accel_bias_poly[:, 1:]))
+
     def gyro_drift(self, temp_C: FloatArray) -> FloatArray:
         return _polyval(self.gyro_drift_poly, np.asarray(temp_C, dtype=np.float64) - self.temp_ref_C)
 
@@ -312,6 +317,10 @@ def compensate(block: AveragedBlock, comp: SensorCompensation,
     """
     units = block.values if channels is None else channels.to_units(block.values)
     temp = units[:, TEMP]
+    if not np.all(np.isfinite(temp)):
+        if comp.temperature_dependent:
+            raise NavError("the calibration has temperature polynomials, but the data have no temperature")
+        temp = np.full_like(temp, comp.temp_ref_C)   # no temperature channel: constant terms only
     gyro = units[:, GYRO] - comp.gyro_drift(temp)
     accel = units[:, ACCEL] - comp.accel_bias(temp)
     omega = gyro @ comp.gyro_inverse.T
