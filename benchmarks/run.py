@@ -1,8 +1,14 @@
-"""Run the benchmarks: ``make bench`` or ``python benchmarks/run.py [name ...]``.
+"""Run the benchmarks: ``make bench`` or ``python benchmarks/run.py [--update-results] [name ...]``.
 
 Each ``benchmarks/bench_<name>.py`` defines ``run() -> dict`` returning its figures; this runner
-prints them and saves ``benchmarks/results/<name>.json`` (with the machine and date), which the
-README quotes. Benchmarks measure; tests assert correctness.
+prints them, saves them (with the machine and date) to ``benchmarks/runs/<name>.json`` (not
+tracked) and lists the figures that differ from the committed reference in
+``benchmarks/results/<name>.json``, which the README quotes. ``--update-results`` writes the
+reference instead (commit it with the README figures it changes). Benchmarks measure; tests
+assert correctness.
+
+Any Python works: without the project importable (outside the venv) the runner re-starts itself
+with the checkout's ``.venv/bin/python`` (``make setup`` creates it).
 """
 
 from __future__ import annotations
@@ -14,14 +20,46 @@ import os
 import platform
 import sys
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
+VENV_PYTHON = HERE.parent / ".venv" / "bin" / "python"
+
+
+def _ensure_project() -> None:
+    if importlib.util.find_spec("insgps_ros") is not None:
+        return
+    if VENV_PYTHON.exists() and Path(sys.prefix).resolve() != VENV_PYTHON.parent.parent.resolve():
+        print(f"benchmarks/run.py: insgps_ros is not importable here; using {VENV_PYTHON}", file=sys.stderr)
+        os.execv(str(VENV_PYTHON), [str(VENV_PYTHON), *sys.argv])
+    sys.exit(f"benchmarks/run.py: the insgps_ros package is not importable and {VENV_PYTHON} does not "
+             "exist; run 'make setup' first")
+
+
+def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
+    out = []
+    for key, value in new.items():
+        before = old.get(key)
+        if isinstance(value, dict) and isinstance(before, dict):
+            out += _differences(before, value, f"{prefix}{key}.")
+        elif before != value:
+            out.append(f"{prefix}{key}: {before} -> {value}")
+    return out
 
 
 def main(argv: list[str]) -> int:
-    wanted = set(argv)
+    update = "--update-results" in argv
+    wanted = {a for a in argv if not a.startswith("--")}
     results_dir = HERE / "results"
-    results_dir.mkdir(exist_ok=True)
+    runs_dir = HERE / "runs"
+    target = results_dir if update else runs_dir
+    target.mkdir(exist_ok=True)
+    known = sorted(p.stem[len("bench_"):] for p in HERE.glob("bench_*.py"))
+    unknown = sorted(wanted - set(known))
+    if unknown:
+        print(f"benchmarks/run.py: no benchmark named {', '.join(unknown)}; known: {', '.join(known)}",
+              file=sys.stderr)
+        return 2
     status = 0
     for path in sorted(HERE.glob("bench_*.py")):
         name = path.stem[len("bench_"):]
@@ -47,9 +85,18 @@ def main(argv: list[str]) -> int:
         }
         for key, value in figures.items():
             print(f"   {key}: {value}")
-        (results_dir / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
+        (target / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
+        reference = results_dir / f"{name}.json"
+        if not update and reference.is_file():
+            changed = _differences(json.loads(reference.read_text()).get("figures", {}),
+                                   json.loads(json.dumps(figures)))
+            print(f"   saved to {target / f'{name}.json'}; vs {reference.relative_to(HERE.parent)}: "
+                  + (f"{len(changed)} figures differ" if changed else "every figure equal"))
+            for line in changed:
+                print(f"     {line}")
     return status
 
 
 if __name__ == "__main__":
+    _ensure_project()
     sys.exit(main(sys.argv[1:]))
