@@ -182,8 +182,8 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         toes = [e.toe_gps_ns for e in broadcast.ephemerides]
         valid = (min(toes) - FIT_HALF_NS, max(toes) + FIT_HALF_NS)
         if seen[-1] < valid[0] or seen[0] > valid[1]:
-            raise DataError(f"{nav_names}: its ephemerides are valid {_span(*valid)}, the observations of {remote} "
-                            f"are {_span(seen[0], seen[-1])}: a navigation file of another date?")
+            raise DataError(f"{nav_names}: its ephemerides are valid {_span(*valid)}, the observations of "
+                            f"{remote} are {_span(seen[0], seen[-1])}: a navigation file of another date?")
         raise DataError(f"{remote}: no epoch could be solved ({stats.epochs} epochs read; "
                         f"{summary_skipped(stats)})")
     return GnssResult(mode, rows, stats, master_pos, source, broadcast.iono_source, comments, warnings)
