@@ -118,10 +118,13 @@ def walk_figures() -> dict[str, object]:
     pvt_e = [(t, earth.geodetic_to_ecef(f.lat_rad, f.lon_rad, f.height_m)) for t, f in pvt.items()]
     pvt_enu = _enu_errors(pvt_e, reference)
     return {
-        "rawx_epochs": len(epochs), "gps_ephemerides_from_sfrbx": sorted(e.prn for e in ephemerides),
+        "rawx_epochs": len(epochs), "ephemerides_from_sfrbx": sorted({e.sat_id for e in ephemerides}),
+        "spp_systems": "+".join(sorted({k[0] for s in sols for k in s.prns})),
+        "spp_bias_removed_horizontal_rms_m": round(float(np.sqrt(np.mean(
+            (enu[:, 0] - enu[:, 0].mean()) ** 2 + (enu[:, 1] - enu[:, 1].mean()) ** 2))), 3),
         "spp_vs_receiver_rtk": {**_stats(enu), **within}, "spp_failed_epochs": failures["no solution"],
         "spp_median_pdop": round(float(np.median([s.dops.pdop for s in sols])), 2),
-        "spp_satellites": sorted({len(s.prns) for s in sols}),
+        "spp_satellites_median": int(np.median([len(s.prns) for s in sols])),
         "nav_pvt_vs_pos_file_horizontal_rms_m": _stats(pvt_enu)["horizontal_rms_m"],
     }
 

@@ -48,7 +48,7 @@ gnss:
     # pair (June 2024, near solar maximum) Klobuchar left 1.6 m RMS of 10.6 m mean slant delay
     # (15 %); IS-GPS-200's nominal is 50 %; 0.3 between the two.
     spp_ionosphere_residual_fraction: 0.3
-    spp_ionosphere_vertical_sigma_without_broadcast_m: 3.0
+    spp_ionosphere_vertical_sigma_without_broadcast_m: 4.0
     # the ionosphere error is one smooth field: correlation exp(-d / L) between the pierce points
     # of two satellites d apart on the 350 km shell (scales of the mid-latitude ionosphere:
     # ~1000-2000 km); 0 treats satellites as independent (more satellites, smaller sigma)

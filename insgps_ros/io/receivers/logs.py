@@ -92,7 +92,7 @@ def gps_ephemerides(path: str | Path, reference_gps_ns: int | None = None) -> li
     out = []
     for record in log_records(path, reference_gps_ns=reference_gps_ns):
         if isinstance(record, GpsEphemeris):
-            key = (record.prn, record.toe_gps_ns, record.iode)
+            key = (record.system, record.prn, record.toe_gps_ns, record.iode)
             if key not in seen:
                 seen.add(key)
                 out.append(record)

@@ -29,7 +29,7 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
-from insgps_ros.io.receivers import gps_lnav
+from insgps_ros.io.receivers import gal_inav, gps_lnav
 from insgps_ros.io.receivers.types import FixType, ReceiverFix
 from insgps_ros.nav.gnss import signals
 from insgps_ros.nav.gnss.types import (
@@ -127,6 +127,7 @@ class UbxDecoder:
         self._locks: dict[tuple[int, int, str], _LockState] = {}
         self._legacy_locks: dict[int, bool] = {}
         self._lnav = gps_lnav.LnavAssembler()
+        self._inav = gal_inav.InavAssembler()
 
     @property
     def time_reference_ns(self) -> int:
@@ -204,6 +205,8 @@ class UbxDecoder:
     # ----------------------------------------------------------------- RXM-SFRBX / SFRB
     def _sfrbx(self, msg: Any) -> list[Record]:
         gnss_id, sig_id, count = int(msg.gnssId), int(msg.sigId), int(msg.numWords)
+        if gnss_id == 2 and sig_id == 1 and count == 8:
+            return self._gal_inav(msg)
         if gnss_id != 0 or sig_id != 0 or count != 10:
             self.skipped["sfrbx_not_gps_lnav"] += 1
             return []
@@ -214,6 +217,15 @@ class UbxDecoder:
                       int(msg.svId), bad_word + 1)
             return []
         return self._subframe(int(msg.svId), words)
+
+    def _gal_inav(self, msg: Any) -> list[Record]:
+        """Galileo E1-B I/NAV page (:mod:`insgps_ros.io.receivers.gal_inav`)."""
+        word, why = gal_inav.sfrbx_word(_dwords(msg, 8))
+        if word is None:
+            self.skipped[f"sfrbx_galileo_{why.replace(' ', '_').replace('/', '_')}"] += 1
+            return []
+        eph = self._inav.add(int(msg.svId), word)
+        return [eph] if eph is not None else []
 
     def _sfrb(self, msg: Any) -> list[Record]:
         prn = int(msg.svid)

@@ -94,7 +94,9 @@ def test_walk_rawx_epochs(walk: tuple[list, ReceiverDecoder]) -> None:
     signals = {(o.system, o.signal) for e in epochs for o in e.observations}
     assert {(GnssSystem.GPS, "1C"), (GnssSystem.GPS, "2L"), (GnssSystem.GPS, "5Q"),
             (GnssSystem.GALILEO, "1C"), (GnssSystem.GALILEO, "5Q")} <= signals
-    assert decoder.skipped() == {"ubx.skipped.sfrbx_not_gps_lnav": 2248}
+    # 2248 navigation pages other than GPS LNAV, of which the 396 Galileo E1-B I/NAV pages decode
+    # (every CRC passes): the rest are CNAV, F/NAV, E6, BeiDou B-CNAV and SBAS
+    assert decoder.skipped() == {"ubx.skipped.sfrbx_not_gps_lnav": 2248 - 396}
     o = epochs[0].observations[0]
     assert (o.system, o.prn, o.signal, o.cn0_dbhz, o.lock_time_s) == (GnssSystem.GPS, 10, "5Q", 47.0, 64.5)
     assert o.pseudorange_sigma_m == pytest.approx(0.08)
@@ -116,7 +118,7 @@ def test_walk_observables_are_consistent(walk: tuple[list, ReceiverDecoder], sys
 
 def test_walk_lnav_ephemerides(walk: tuple[list, ReceiverDecoder]) -> None:
     records, decoder = walk
-    ephs = [r for r in records if isinstance(r, GpsEphemeris)]
+    ephs = [r for r in records if isinstance(r, GpsEphemeris) and r.system is GnssSystem.GPS]
     assert sorted(e.prn for e in ephs) == [10, 23, 27, 32]
     assert decoder.ubx.skipped["sfrbx_parity_error"] == 0
     for eph in ephs:
@@ -193,7 +195,7 @@ def test_lnav_parity_detects_every_single_bit_error(walk_ubx: Path) -> None:
 
 def test_lnav_encode_decode_round_trip(walk: tuple[list, ReceiverDecoder]) -> None:
     """Our encoder (used by the simulated receiver) and decoder agree to the LSB of each field."""
-    eph = next(r for r in walk[0] if isinstance(r, GpsEphemeris))
+    eph = next(r for r in walk[0] if isinstance(r, GpsEphemeris) and r.system is GnssSystem.GPS)
     tow_count = int((eph.transmission_tow_s + 6) // 6)
     subframes = gps_lnav.encode_subframes(eph, tow_count)
     assembler = gps_lnav.LnavAssembler()

@@ -68,3 +68,68 @@ def test_walk_spp_sigmas_cover_the_errors(walk_decoded: tuple[list, object]) -> 
     share = np.mean(inside, axis=0)
     assert np.all(share >= 0.9), share                     # east, north, up
     assert np.sqrt(np.mean(np.square(errors), axis=0))[0] > 5.0    # the errors themselves are real
+
+
+def test_walk_galileo_inav_ephemerides(walk_decoded: tuple[list, object]) -> None:
+    """Galileo E1-B I/NAV pages of RXM-SFRBX -> ephemerides, checked against the physics: at the
+    receiver's RTK positions, E1 pseudoranges minus range, satellite clock and models leave one
+    receiver clock per system plus metres (a wrong field, scale or week would leave kilometres)."""
+    from insgps_ros.nav.gnss import batch
+    from insgps_ros.nav.gnss.types import SPEED_OF_LIGHT_MPS, GnssSystem
+
+    if not POS_FILE.is_file():
+        pytest.skip(f"{POS_FILE} is absent")
+    records, _ = walk_decoded
+    gal = [r for r in records if isinstance(r, GpsEphemeris) and r.system is GnssSystem.GALILEO]
+    assert sorted({e.prn for e in gal}) == [7, 8, 13, 14, 26, 29, 33]
+    for e in gal:
+        assert e.week == 2381 and e.iodc == -1 and e.toe_s % 60 == 0 and e.ura_m == pytest.approx(3.12)
+        assert abs(e.tgd_s) < 1e-7
+        if e.prn == 14:     # eccentric orbit, flagged unhealthy (as static_pair's RINEX says)
+            assert e.sqrt_a_sqrtm == pytest.approx(5289.33, abs=0.01) and 0.15 < e.eccentricity < 0.17
+            assert e.health != 0
+        else:
+            assert 5440.0 < e.sqrt_a_sqrtm < 5441.0 and e.eccentricity < 0.01 and e.health == 0
+    settings = load_gnss_settings()
+    store = EphemerisStore(settings.ephemeris, gal)
+    reference = receiver_rtk(POS_FILE, records)
+    keys = np.array(sorted(reference))
+    spreads = []
+    for epoch in [r for r in records if isinstance(r, ObservationEpoch)][::60]:
+        truth = reference[int(keys[int(np.argmin(np.abs(keys - epoch.gps_ns)))])]
+        sig = epoch.signals(GnssSystem.GALILEO, "1C")
+        sats = [(p, store.select(p, epoch.gps_ns, GnssSystem.GALILEO), o.pseudorange_m)
+                for p, o in sig.items()]
+        sats = [(p, e, pr) for p, e, pr in sats if e is not None and batch.pseudorange_plausible(pr)]
+        assert len(sats) >= 4
+        tx = batch.transmissions_from_pseudoranges([f"E{p:02d}" for p, _, _ in sats], [e for _, e, _ in sats],
+                                                   epoch.gps_ns, [pr for _, _, pr in sats])
+        geo = batch.geometric_ranges(tx.states.pos_e, truth)
+        residual = np.array([pr for _, _, pr in sats]) - (geo.range_m
+                                                            - SPEED_OF_LIGHT_MPS * tx.states.clock_bias_s)
+        spreads.append(float(np.ptp(residual - np.median(residual))))
+    assert max(spreads) < 40.0, spreads        # ionosphere and troposphere unmodelled here: tens of m
+
+
+def test_walk_gps_and_galileo_spp_solves_every_epoch(walk_decoded: tuple[list, object]) -> None:
+    """Issue 13: with the Galileo I/NAV ephemerides every one of the 536 epochs solves (GPS alone:
+    528, four satellites); bias-removed horizontal RMS about 1 m against the receiver's RTK."""
+    if not POS_FILE.is_file():
+        pytest.skip(f"{POS_FILE} is absent")
+    records, _ = walk_decoded
+    settings = load_gnss_settings()
+    store = EphemerisStore(settings.ephemeris, [r for r in records if isinstance(r, GpsEphemeris)])
+    epochs = [r for r in records if isinstance(r, ObservationEpoch)]
+    sols = list(spp_solutions(epochs, store, settings.solver, settings.solver.klobuchar_default))
+    assert len(sols) == len(epochs) == 536
+    assert min(s.n_satellites for s in sols) >= 8
+    reference = receiver_rtk(POS_FILE, records)
+    keys = np.array(sorted(reference))
+    err = []
+    for sol in sols:
+        truth = reference[int(keys[int(np.argmin(np.abs(keys - sol.gps_ns)))])]
+        lat, lon, _ = earth.ecef_to_geodetic(truth)
+        err.append(earth.dcm_e_l(lat, lon).T @ (sol.pos_e - truth))
+    e = np.array(err)
+    e -= e.mean(axis=0)
+    assert math.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2)) < 1.2
