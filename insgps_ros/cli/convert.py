@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
                 for record in records:
                     if isinstance(record, ObservationEpoch):
                         epochs.append(record)
-                    elif isinstance(record, GpsEphemeris):
+                    elif isinstance(record, GpsEphemeris) and record.system is GnssSystem.GPS:
                         ephemerides.setdefault((record.prn, record.toe_gps_ns, record.iode), record)
                     elif isinstance(record, StationPosition):
                         position = record.as_array()

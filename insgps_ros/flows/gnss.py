@@ -70,7 +70,7 @@ def load_broadcast(paths: Path | Sequence[Path], default_iono: KlobucharCoeffici
             elif iono is None:
                 source = "config (the file has none)"
         else:
-            ephemerides += gnss_files.load_gps_ephemerides(path)
+            ephemerides += gnss_files.load_ephemerides(path)
     return Broadcast(ephemerides, default_iono if iono is None else iono, source)
 
 

@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from insgps_ros.io.errors import DataError
 from insgps_ros.io.receivers.stream import FrameDecoder, Protocol
-from insgps_ros.io.rinex import read_nav, read_obs, read_obs_header
+from insgps_ros.io.rinex import read_nav_file, read_obs, read_obs_header
 from insgps_ros.io.rinex.source import open_rinex_text
 from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch, ReceiverRole
 
@@ -121,14 +121,20 @@ def load_observation_epochs(path: str | Path, role: ReceiverRole, receiver_id: s
 
 def load_gps_ephemerides(path: str | Path) -> list[GpsEphemeris]:
     """The GPS broadcast ephemerides of a RINEX navigation file or a UBX / RTCM 3 log."""
+    return [e for e in load_ephemerides(path) if e.system is GnssSystem.GPS]
+
+
+def load_ephemerides(path: str | Path) -> list[GpsEphemeris]:
+    """Every Kepler ephemeris (GPS, Galileo, BeiDou; ``system`` set) of a RINEX navigation file or a
+    UBX / RTCM 3 log."""
     path = Path(path)
     fmt = sniff_format(path)
     if fmt == "rinex_nav":
-        return read_nav(path)
+        return read_nav_file(path).all_ephemerides
     if fmt in ("ubx", "rtcm3"):
         ephemerides: list[GpsEphemeris] = _receiver_logs(path, fmt).gps_ephemerides(path)
         return ephemerides
-    raise _refuse(path, fmt, "GPS ephemerides")
+    raise _refuse(path, fmt, "ephemerides")
 
 
 def load_station_position(path: str | Path) -> npt.NDArray[np.float64] | None:

@@ -29,7 +29,14 @@ from insgps_ros.io.errors import DataError
 from insgps_ros.io.receivers.decoder import ReceiverDecoder
 from insgps_ros.io.receivers.sources import open_source, parse_source
 from insgps_ros.io.receivers.types import ReceiverFix, StationPosition
-from insgps_ros.nav.gnss.types import AntennaHeading, GpsEphemeris, ObservationEpoch, ReceiverRole, TimePulse
+from insgps_ros.nav.gnss.types import (
+    AntennaHeading,
+    GnssSystem,
+    GpsEphemeris,
+    ObservationEpoch,
+    ReceiverRole,
+    TimePulse,
+)
 from insgps_ros.nodes import convert, qos, topics
 from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, publish, run_node
 from insgps_ros.params import gps_parser as spec
@@ -157,6 +164,9 @@ class ParserApp:
                     self.pub_remote, convert.observation_epoch(record, convert.leap_seconds(record.gps_ns))
                 )
             counts["epochs"] += 1
+        elif isinstance(record, GpsEphemeris) and record.system is not GnssSystem.GPS:
+            # insgps_msgs/GpsEphemeris has no system field yet: a Galileo set must not pass as GPS
+            counts["ephemerides_other_systems"] += 1
         elif isinstance(record, GpsEphemeris):
             key = (record.prn, record.iode, record.toe_s)
             with self.lock:

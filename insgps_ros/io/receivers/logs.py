@@ -23,7 +23,7 @@ from insgps_ros.io.receivers.rtcm3 import RtcmDecoder
 from insgps_ros.io.receivers.stream import FrameDecoder, iter_frames, parse_frame
 from insgps_ros.io.receivers.types import StationPosition
 from insgps_ros.io.receivers.ubx import UbxDecoder
-from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch, ReceiverRole
+from insgps_ros.nav.gnss.types import GnssSystem, GpsEphemeris, ObservationEpoch, ReceiverRole
 
 log = logging.getLogger(__name__)
 
@@ -87,8 +87,9 @@ def observation_epochs(path: str | Path, role: ReceiverRole, receiver_id: str = 
 
 
 def gps_ephemerides(path: str | Path, reference_gps_ns: int | None = None) -> list[GpsEphemeris]:
-    """Distinct GPS broadcast ephemerides (UBX RXM-SFRBX / RXM-SFRB, RTCM 1019) of a log."""
-    seen: set[tuple[int, int, int]] = set()
+    """Distinct broadcast ephemerides of a log: GPS (UBX RXM-SFRBX / RXM-SFRB, RTCM 1019) and Galileo
+    I/NAV (UBX RXM-SFRBX); ``system`` tells them apart."""
+    seen: set[tuple[GnssSystem, int, int, int]] = set()
     out = []
     for record in log_records(path, reference_gps_ns=reference_gps_ns):
         if isinstance(record, GpsEphemeris):
