@@ -121,10 +121,10 @@ def load_observation_epochs(path: str | Path, role: ReceiverRole, receiver_id: s
 
 def load_gps_ephemerides(path: str | Path) -> list[GpsEphemeris]:
     """The GPS broadcast ephemerides of a RINEX navigation file or a UBX / RTCM 3 log."""
-    return [e for e in load_ephemerides(path) if e.system is GnssSystem.GPS]
+    return [e for e in load_ephemerides(path, "GPS ephemerides") if e.system is GnssSystem.GPS]
 
 
-def load_ephemerides(path: str | Path) -> list[GpsEphemeris]:
+def load_ephemerides(path: str | Path, what: str = "ephemerides") -> list[GpsEphemeris]:
     """Every Kepler ephemeris (GPS, Galileo, BeiDou; ``system`` set) of a RINEX navigation file or a
     UBX / RTCM 3 log."""
     path = Path(path)
@@ -134,7 +134,7 @@ def load_ephemerides(path: str | Path) -> list[GpsEphemeris]:
     if fmt in ("ubx", "rtcm3"):
         ephemerides: list[GpsEphemeris] = _receiver_logs(path, fmt).gps_ephemerides(path)
         return ephemerides
-    raise _refuse(path, fmt, "ephemerides")
+    raise _refuse(path, fmt, what)
 
 
 def load_station_position(path: str | Path) -> npt.NDArray[np.float64] | None:

@@ -87,7 +87,8 @@ def test_walk_obs_reads_in_our_reader(walk_converted: tuple[Path, Path, list[Obs
 def test_walk_nav_reads_in_georinex(walk_converted: tuple[Path, Path, list[ObservationEpoch]],
                                     walk_decoded: tuple[list, object]) -> None:
     _, nav_path, _ = walk_converted
-    ephemerides = {e.prn: e for e in walk_decoded[0] if isinstance(e, GpsEphemeris)}
+    ephemerides = {e.prn: e for e in walk_decoded[0]
+                   if isinstance(e, GpsEphemeris) and e.system.name == "GPS"}
     ds = _load(nav_path)
     assert sorted(ds.sv.values) == ["G10", "G23", "G27", "G32"]
     for prn, eph in ephemerides.items():
