@@ -306,11 +306,15 @@ def run(options: RunOptions) -> int:
     sup.start()
     log.info("run folder %s (logs, config)", run_dir)
     last_print = 0.0
+    pids: dict[str, int] = {}
     try:
         while not stop.is_set():
             if not sup.poll():
                 log.error("stopping: %s", sup.failure)
                 break
+            if sup.pids() != pids:                 # which process is which node (tests, operators)
+                pids = sup.pids()
+                (run_dir / "pids.json").write_text(json.dumps(pids))
             elapsed = time.monotonic() - t0
             if options.duration_s is not None and elapsed >= options.duration_s + options.startup_lead_s:
                 break

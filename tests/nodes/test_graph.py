@@ -2,15 +2,21 @@
 
 ``insgps run --simulate --record`` for a minute and a half: the bag (read with rosbags) holds
 sensor_msgs/Imu at 64 Hz, NavSatFix at >= 1 Hz, TimeReference, and RawImuBlocks whose
-num_samples add up to every sample taken; the report compares with the simulation's truth. A
-second, foreign publisher on another ROS domain puts blocks on the same topic name: none of them
-reaches this graph's bag.
+num_samples add up to every sample taken; the report compares with the simulation's truth. Mid-run
+the ekf process is killed (SIGKILL: a crash): the launcher restarts it and it re-initializes from
+the running INS, so the corrections go on after a gap of a few seconds. A second, foreign publisher
+on another ROS domain puts blocks on the same topic name: none of them reaches this graph's bag.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -49,10 +55,19 @@ def _read_bag(bag: Path) -> dict[str, list[tuple[int, object]]]:
     return out
 
 
+def _kill_ekf_after(run_dir: Path, seconds: float) -> None:
+    time.sleep(seconds)
+    pids = json.loads((run_dir / "pids.json").read_text())
+    os.kill(pids["ekf"], signal.SIGKILL)
+
+
 def test_simulated_graph_records_everything(ros_domain_env: dict[str, str], tmp_path: Path) -> None:
     other = dict(ros_domain_env, ROS_DOMAIN_ID=str((int(ros_domain_env["ROS_DOMAIN_ID"]) + 50) % 101 + 1))
     foreign = subprocess.Popen([sys.executable, "-c", FOREIGN, "120"], env=other)
     bag = tmp_path / "run.bag"
+    run_dir = tmp_path / "run"
+    killer = threading.Thread(target=_kill_ekf_after, args=(run_dir, 60.0), daemon=True)
+    killer.start()
     try:
         result = subprocess.run(
             [
@@ -111,7 +126,15 @@ def test_simulated_graph_records_everything(ros_domain_env: dict[str, str], tmp_
     rate = (len(imu_t) - 1) / ((imu_t[-1] - imu_t[0]) / 1e9)
     assert abs(rate - 64.0) < 0.5, rate
     fix_t = np.array([m.header.stamp.sec + m.header.stamp.nanosec / 1e9 for _, m in msgs["/insgps/fix"]])
-    assert np.max(np.diff(fix_t)) <= 1.01 and len(fix_t) > 30
+    gaps = np.diff(fix_t)
+    assert len(fix_t) > 30 and np.sum(gaps > 1.01) <= 1 and np.max(gaps) < 15.0, gaps.max()
+    # the restarted ekf took the running INS's state: no second levelling, corrections go on
+    ekf_log = (run_dir / "logs" / "ekf.log").read_text()
+    assert "re-initialized from the running INS" in ekf_log, ekf_log[-3000:]
+    assert "ekf died (signal 9)" in log and "restarting" in log
+    # after the restart: still DGPS-aided (the filter did not start over from GNSS and levelling)
+    late = [m for _, m in msgs["/insgps/ekf/correction"]][-10:]
+    assert all(m.mode == "ins-dgps" for m in late), [m.mode for m in late]
     fix = msgs["/insgps/fix"][-1][1]
     assert fix.position_covariance_type == fix.COVARIANCE_TYPE_KNOWN
     assert fix.status.status == fix.status.STATUS_GBAS_FIX  # DGPS-aided
