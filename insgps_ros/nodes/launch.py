@@ -61,7 +61,7 @@ class RunOptions:
     max_restarts: int = 3
     restart_window_s: float = 60.0
     status: bool = True
-    extra_overrides: dict[str, dict[str, str]] = field(default_factory=dict)
+    extra_overrides: dict[str, dict[str, object]] = field(default_factory=dict)
 
 
 def config_file(options: RunOptions, name: str) -> Path:
@@ -127,11 +127,14 @@ def _copy_config(options: RunOptions, run_dir: Path) -> Path:
     return folder
 
 
-def _node_argv(name: str, params_file: Path, overrides: dict[str, str]) -> list[str]:
+def _node_argv(name: str, params_file: Path, overrides: dict[str, object]) -> list[str]:
     argv = [sys.executable, "-m", f"insgps_ros.nodes.{name}", "--ros-args", "--params-file", str(params_file)]
     for key, value in overrides.items():
-        quoted = "'" + str(value).replace("'", "''") + "'"  # a YAML string, also when empty
-        argv += ["-p", f"{key}:={quoted}"]
+        if isinstance(value, str):
+            text = "'" + value.replace("'", "''") + "'"  # a YAML string, also when empty
+        else:
+            text = yaml.safe_dump(value, default_flow_style=True).removesuffix("\n...\n").strip()
+        argv += ["-p", f"{key}:={text}"]
     return argv
 
 
@@ -219,7 +222,7 @@ def run(options: RunOptions) -> int:
         log.error("refusing to start: %s", err)
         return 2
     cfg = _copy_config(options, run_dir)
-    overrides: dict[str, dict[str, str]] = {n: dict(options.extra_overrides.get(n, {})) for n in NODES}
+    overrides: dict[str, dict[str, object]] = {n: dict(options.extra_overrides.get(n, {})) for n in NODES}
     overrides["mechanization"]["filter_config_file"] = str(cfg / "ekf.yaml")
     overrides["ekf"]["live_config_dir"] = str(cfg)
     sim_proc: subprocess.Popen[str] | None = None
@@ -312,7 +315,7 @@ def run(options: RunOptions) -> int:
             if not sup.poll():
                 log.error("stopping: %s", sup.failure)
                 break
-            if sup.pids() != pids:                 # which process is which node (tests, operators)
+            if sup.pids() != pids:  # which process is which node (tests, operators)
                 pids = sup.pids()
                 (run_dir / "pids.json").write_text(json.dumps(pids))
             elapsed = time.monotonic() - t0

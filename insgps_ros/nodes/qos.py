@@ -2,8 +2,11 @@
 
 - :data:`SENSOR` — high-rate streams (RawImuBlock, 64 Hz Imu and InsState): the sensor-data
   profile (keep last, volatile: a late joiner gets new data, not a backlog) but RELIABLE with a
-  deep history (100 messages: seconds of data), because a lost RawImuBlock is lost data and the
-  samples must add up (issue 11). A best-effort subscriber (a viewer) still matches it.
+  deep history, because a lost RawImuBlock is lost data and the samples must add up (issue 11).
+  The depth (1000: 15 s of 64 Hz blocks) exceeds the burst the imu_sampler sends when its first
+  clock model releases the blocks that waited for it (imu_sampler.yaml ``max_pending_blocks``);
+  with 100 a reliable reader lost the middle of such a burst (measured). A best-effort subscriber
+  (a viewer) still matches it.
 - :data:`EVENTS` — per-epoch messages (observations, corrections, fixes, clock models): reliable,
   keep last 50.
 - :data:`LATCHED` — state that a (re)starting node needs at once: ephemerides and station
@@ -19,7 +22,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.qos import QoSProfile as _QoSProfile
 
 QoSProfile: Any = _QoSProfile          # its __init__ is not annotated
-SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)

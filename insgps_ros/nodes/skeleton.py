@@ -94,7 +94,12 @@ def run_node(
                     f"{', '.join(map(repr, unknown))}; known: "
                     f"{', '.join(sorted(s.name for s in specs))}"
                 )
-            params = declare_node(node, specs)
+            try:
+                params = declare_node(node, specs)
+            except ConfigError:
+                raise
+            except Exception as err:  # rclpy refuses a value of the wrong ROS type: same error class
+                raise ConfigError(f"node {node.get_fully_qualified_name()} parameters: {err}") from err
             app = build(NodeContext(node, params, name))
         except (ConfigError, DataError) as err:
             node.get_logger().fatal(f"refusing to start: {err}")
