@@ -5,9 +5,10 @@ Both use the simulated hardware and real node processes over DDS.
 - 10 minutes of samples in two: the simulated world runs 5x real time (simulation.yaml
   ``realtime_factor``; the simulated DAQ then makes 3200 samples/s, and its 10 s buffer would be
   2 s of wall time, so it is raised to 60 simulated seconds: the test is about the pipeline
-  losing nothing, not about how long a shared 2-core test machine stalls a process), the timebase disciplines the simulated clock from the simulated PPS and the
-  receiver's TIM-TP, the imu_sampler publishes RawImuBlocks, the recorder writes them; the bag then
-  holds 384 000 consecutive samples, none lost, sequence without gaps.
+  losing nothing, not about how long a shared 2-core test machine stalls a process). The
+  timebase disciplines the simulated clock from the simulated PPS and the receiver's TIM-TP, the
+  imu_sampler publishes RawImuBlocks, the recorder writes them; the bag then holds 384 000
+  consecutive samples, none lost, the sequence without gaps.
 - Distributed path: two network namespaces joined by a veth pair (``ip netns``); the "sensor box"
   (simulated hardware, timebase, imu_sampler, gps_parser) in one, the "navigation computer"
   (mechanization, ekf, recorder) in the other. The navigation outputs recorded in the second prove
