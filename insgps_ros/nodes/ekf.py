@@ -129,7 +129,7 @@ class EkfApp:
         node = ctx.node
         self.pub_corr = node.create_publisher(FilterCorrection, topics.CORRECTION, qos.EVENTS)
         self.pub_fix = node.create_publisher(NavSatFix, topics.FIX, qos.EVENTS)
-        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.SENSOR)
+        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
         node.create_subscription(ObservationEpoch, topics.REMOTE_OBS, self._on_remote, qos.EVENTS)
         node.create_subscription(ObservationEpoch, topics.MASTER_OBS, self._on_master, qos.EVENTS)
         node.create_subscription(GpsEphemeris, topics.EPHEMERIS, self._on_eph, qos.LATCHED)

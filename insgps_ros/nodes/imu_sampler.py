@@ -66,7 +66,7 @@ class SamplerApp:
         self.stop = threading.Event()
         self.errors: list[str] = []
         self.rate_window: list[tuple[float, int]] = []
-        self.pub = ctx.node.create_publisher(RawImuBlock, topics.RAW_IMU, qos.SENSOR)
+        self.pub = ctx.node.create_publisher(RawImuBlock, topics.RAW_IMU, qos.RAW)
         ctx.node.create_subscription(ClockModel, topics.CLOCK_MODEL, self._on_clock, qos.EVENTS)
         self.thread = threading.Thread(target=self._run, name="daq", daemon=True)
         self.thread.start()
@@ -107,15 +107,15 @@ class SamplerApp:
                     self.ctx.log.warning(
                         f"{tagged.lost_samples} samples lost before block {tagged.sequence} (DAQ overrun)"
                     )
-                publish(
-                    self.pub,
-                    convert.raw_imu_block(
-                        tagged,
-                        self.settings.rate_hz,
-                        convert.leap_seconds(tagged.first_gps_ns),
-                        units=self.units,
-                    ),
+                msg = convert.raw_imu_block(
+                    tagged, self.settings.rate_hz, convert.leap_seconds(tagged.first_gps_ns), units=self.units
                 )
+                try:
+                    publish(self.pub, msg)
+                except Exception as err:  # DDS refused (a reader blocked for long): counted, loud
+                    self.tagger.counts["publish_failed_blocks"] += 1
+                    self.tagger.counts["publish_failed_samples"] += tagged.num_samples
+                    self._error(f"block {tagged.sequence} not published: {err}")
             self.rate_window = [*self.rate_window[-99:], (time.monotonic(), self.tagger.counts["samples"])]
 
     def _error(self, message: str) -> None:

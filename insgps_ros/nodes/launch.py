@@ -165,7 +165,7 @@ class StatusMonitor:
                 RawImuBlock,
                 topics.RAW_IMU,
                 self._on_block,
-                qos.SENSOR,
+                qos.RAW,
             )
         from rclpy.executors import SingleThreadedExecutor
 
@@ -315,9 +315,10 @@ def run(options: RunOptions) -> int:
             if not sup.poll():
                 log.error("stopping: %s", sup.failure)
                 break
-            if sup.pids() != pids:  # which process is which node (tests, operators)
+            if sup.pids() != pids:  # which process is which node (tests, operators, benchmarks)
                 pids = sup.pids()
-                (run_dir / "pids.json").write_text(json.dumps(pids))
+                extra = {"sim_receivers": sim_proc.pid} if sim_proc is not None else {}
+                (run_dir / "pids.json").write_text(json.dumps({**pids, **extra}))
             elapsed = time.monotonic() - t0
             if options.duration_s is not None and elapsed >= options.duration_s + options.startup_lead_s:
                 break

@@ -67,7 +67,7 @@ class MechanizationApp:
         self.pub_state = node.create_publisher(InsState, topics.INS_STATE, qos.SENSOR)
         self.pub_imu = node.create_publisher(Imu, topics.IMU, qos.SENSOR)
         self.pub_odom = node.create_publisher(Odometry, topics.ODOMETRY, qos.SENSOR)
-        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.SENSOR)
+        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
         node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction, qos.EVENTS)
         self.diagnostics = Diagnostics(ctx, self._report)
 

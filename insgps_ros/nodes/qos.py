@@ -7,6 +7,11 @@
   clock model releases the blocks that waited for it (imu_sampler.yaml ``max_pending_blocks``);
   with 100 a reliable reader lost the middle of such a burst (measured). A best-effort subscriber
   (a viewer) still matches it.
+- :data:`RAW` — the raw samples (RawImuBlock): reliable and KEEP_ALL, so DDS never drops an
+  unacknowledged block, whatever the burst or a subscriber's stall; a reader that cannot keep up
+  slows the sampler down, whose DAQ buffer then absorbs it or reports the overrun (flagged in the
+  blocks, counted in diagnostics) rather than a silent loss. Measured: with KEEP_LAST the
+  10-minute test lost a block on a loaded machine.
 - :data:`EVENTS` — per-epoch messages (observations, corrections, fixes, clock models): reliable,
   keep last 50.
 - :data:`LATCHED` — state that a (re)starting node needs at once: ephemerides and station
@@ -21,10 +26,27 @@ from typing import Any
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.qos import QoSProfile as _QoSProfile
 
-QoSProfile: Any = _QoSProfile          # its __init__ is not annotated
-SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=64, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QoSProfile: Any = _QoSProfile  # its __init__ is not annotated
+SENSOR = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+RAW = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+EVENTS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=50,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=64,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

@@ -22,7 +22,7 @@ from insgps_ros.nodes import qos, topics
 
 QOS_OF = {
     topics.EPHEMERIS: qos.LATCHED,
-    topics.RAW_IMU: qos.SENSOR,
+    topics.RAW_IMU: qos.RAW,
     topics.INS_STATE: qos.SENSOR,
     topics.IMU: qos.SENSOR,
     topics.ODOMETRY: qos.SENSOR,
@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         writer.declare(
             topic,
             msgtype,
-            TopicQos(reliable=True, transient_local=profile is qos.LATCHED, depth=int(profile.depth)),
+            TopicQos(reliable=True, transient_local=profile is qos.LATCHED, depth=int(profile.depth) or 1000),
         )
 
         def callback(data: bytes, topic: str = topic, msgtype: str = msgtype) -> None:

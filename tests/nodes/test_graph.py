@@ -34,7 +34,7 @@ import sys, time, rclpy
 from insgps_msgs.msg import RawImuBlock
 from insgps_ros.nodes import qos, topics
 rclpy.init(); n = rclpy.create_node("foreign")
-pub = n.create_publisher(RawImuBlock, topics.RAW_IMU, qos.SENSOR)
+pub = n.create_publisher(RawImuBlock, topics.RAW_IMU, qos.RAW)
 m = RawImuBlock(); m.sequence = 987654321; m.num_samples = 0
 end = time.time() + float(sys.argv[1])
 while time.time() < end:

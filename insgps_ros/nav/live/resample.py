@@ -37,6 +37,11 @@ class GridResampler:
         self._emitted: int | None = None        # the last grid time produced
         self.gaps = 0
 
+    @property
+    def last_time_ns(self) -> int | None:
+        """Time of the last sample taken in (None before the first)."""
+        return self._last_t
+
     def process(self, times_ns: IntArray, values: FloatArray) -> list[tuple[IntArray, FloatArray]]:
         """Grid samples covered by this block (and its join to the previous one), as contiguous runs;
         more than one run when the data hold a gap."""

@@ -3,8 +3,8 @@
 Raw samples -> :class:`~.resample.GridResampler` (the exact 640 Hz GPS grid) ->
 :class:`~insgps_ros.nav.imu.compensation.ImuCompensator` -> rows *without* the filter's feedback
 (the engine subtracts its own estimates: :mod:`insgps_ros.nav.filter.engine`) kept for a window.
-A gap in the samples restarts the low-pass at the next sample and the store at the next row; the
-caller learns it from ``joined = False``.
+A gap in the samples, or sample times that go back (the clock model jumped), restarts the low-pass
+at the next sample and the store at the next row; the caller learns it from ``joined = False``.
 """
 
 from __future__ import annotations
@@ -73,7 +73,16 @@ class RowBuilder:
         new = 0
         joined = True
         averager = self.compensator.averager
-        for grid, values in self.resampler.process(times_ns, samples):
+        t = np.asarray(times_ns, dtype=np.int64)
+        last = self.resampler.last_time_ns
+        if len(t) and last is not None and int(t[0]) <= last:
+            # the sample times went back: the clock model jumped (the first PPS edge after a free run
+            # on coarse time, a re-acquisition). Start over from these samples, not across the jump.
+            self.counts["time_jumps_back"] += 1
+            self.resampler = GridResampler(self.resampler.period_ns)
+            averager.reset()
+            joined = False
+        for grid, values in self.resampler.process(t, samples):
             if averager.next_sample_ns is not None and int(grid[0]) != averager.next_sample_ns:
                 self.counts["sample_gaps"] += 1
                 averager.reset()                    # restart the low-pass after the gap

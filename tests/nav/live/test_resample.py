@@ -41,3 +41,25 @@ def test_gaps_are_not_bridged() -> None:
     assert len(runs) == 2 and r.gaps == 1
     with pytest.raises(NavError, match="increase"):
         r.process(np.array([5], dtype=np.int64), np.ones((1, 2)))
+
+
+def test_row_builder_survives_a_clock_jump_back() -> None:
+    """The first PPS edge after a coarse-time start moves the tags back by up to a second: the rows
+    start over instead of the node crashing (found in the two-namespace graph test)."""
+    from insgps_ros.nav.imu.compensation import ImuCompensator
+    from insgps_ros.nav.live.rows import RowBuilder
+    from insgps_ros.params.imu_sampler import load_channels
+    from insgps_ros.params.mechanization import load_mechanization
+
+    mech = load_mechanization()
+    channels, _ = load_channels()
+    builder = RowBuilder(ImuCompensator(mech.design, mech.compensation, channels, mech.tolerance_ns), 60.0)
+    volts = np.zeros((64, 7))
+    volts[:, 6] = 2.98
+    t0 = 1_400_000_000_000_000_000
+    n1, joined1 = builder.add_samples(t0 + np.arange(64) * T, volts)
+    n2, joined2 = builder.add_samples(t0 - 300_000_000 + np.arange(64) * T, volts)
+    assert joined1 and not joined2 and builder.counts["time_jumps_back"] == 1
+    assert builder.store.end_ns < t0                     # the rows restarted at the new times
+    n3, joined3 = builder.add_samples(t0 - 300_000_000 + (64 + np.arange(64)) * T, volts)
+    assert joined3 and n1 + n2 + n3 > 0

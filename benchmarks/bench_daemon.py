@@ -1,0 +1,158 @@
+"""The daemon on simulated hardware: CPU of each node, end-to-end latency, accuracy (issue 11).
+
+Runs ``insgps run --simulate --record`` for ``INSGPS_BENCH_DAEMON_S`` seconds (default 240) on its
+own ROS domain and measures, between 40 s after the start and 10 s before the end:
+
+- CPU per node process (user + system time from /proc/<pid>/stat) as % of one core, and the
+  sum over the five nodes (the graph); the simulated hardware (sim_receivers, and the simulated
+  DAQ's MotionPak model inside the imu_sampler) and the recorder are listed apart from it;
+- latency from sample time to the published navigation output: a probe subscribes to the
+  mechanization's 64 Hz InsState and, at each arrival, takes the simulated world's true GPS time
+  minus the time of the newest 640 Hz sample in that output (its stamp + the low-pass delay - T/2,
+  :mod:`insgps_ros.nav.imu.compensation`); p50 / p99 / max;
+- the run's own report: samples lost, time-tag errors, navigation errors against the truth.
+
+The machine's load average is saved with the figures: other processes on a shared 2-core machine
+move the latency tail.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DURATION_S = float(os.environ.get("INSGPS_BENCH_DAEMON_S", "240"))
+NODES = ("timebase", "imu_sampler", "gps_parser", "mechanization", "ekf")
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class LatencyProbe:
+    def __init__(self, sim_file: Path, domain: str) -> None:
+        os.environ["ROS_DOMAIN_ID"] = domain
+        import rclpy
+        from insgps_msgs.msg import InsState
+        from rclpy.node import Node
+
+        from insgps_ros.nodes import qos, topics
+        from insgps_ros.params.mechanization import load_mechanization
+        from insgps_ros.params.simulation import load_simulation
+
+        self.world = load_simulation(sim_file).world()
+        design = load_mechanization(sim_file.parent / "config" / "mechanization.yaml").design
+        self.offset_ns = design.delay_ns - design.sample_period_ns // 2
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node: Any = Node("latency_probe", context=self.context)
+        self.latency_ms: list[tuple[float, float]] = []  # (wall time, latency)
+        self.node.create_subscription(InsState, topics.INS_STATE, self._on_state, qos.SENSOR)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _on_state(self, msg: Any) -> None:
+        now = self.world.true_gps_ns()
+        newest_sample = int(msg.gps_time_ns) + self.offset_ns
+        self.latency_ms.append((time.monotonic(), (now - newest_sample) / 1e6))
+
+    def _spin(self) -> None:
+        import rclpy
+
+        while self.context.ok():
+            try:
+                rclpy.spin_once(self.node, timeout_sec=0.2)
+            except Exception:
+                return
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run() -> dict[str, object]:
+    root = Path(tempfile.mkdtemp(prefix="insgps-bench-daemon-"))
+    run_dir, bag = root / "run", root / "bag"
+    domain = str(60 + os.getpid() % 30)
+    env = dict(os.environ, ROS_DOMAIN_ID=domain)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "insgps_ros.cli",
+            "run",
+            "--simulate",
+            "--duration",
+            f"{DURATION_S:g}",
+            "--record",
+            str(bag),
+            "--run-dir",
+            str(run_dir),
+            "--no-status",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    sim_file = run_dir / "simulation.yaml"
+    while not (run_dir / "pids.json").is_file() and proc.poll() is None:
+        time.sleep(0.2)
+    probe = LatencyProbe(sim_file, domain)
+    t_start = time.monotonic()
+    time.sleep(40.0)
+    pids = json.loads((run_dir / "pids.json").read_text())
+    cpu0 = {name: _cpu_s(pid) for name, pid in pids.items()}
+    sim_pid = pids.pop("sim_receivers", None)
+    sim0 = _cpu_s(sim_pid) if sim_pid else None
+    w0 = time.monotonic()
+    time.sleep(max(DURATION_S - 50.0, 10.0))
+    pids_end = json.loads((run_dir / "pids.json").read_text())
+    pids_end.pop("sim_receivers", None)
+    restarted = sorted(n for n in pids if pids_end.get(n) != pids[n])
+    cpu1 = {name: _cpu_s(pid) for name, pid in pids.items() if name not in restarted}
+    sim1 = _cpu_s(sim_pid) if sim_pid else None
+    wall = time.monotonic() - w0
+    w_end = time.monotonic()
+    load = os.getloadavg()
+    output, _ = proc.communicate(timeout=DURATION_S + 300)
+    probe.close()
+    cpu = {n: round(100.0 * (cpu1[n] - cpu0[n]) / wall, 1) for n in cpu1}
+    window = np.array([lat for t, lat in probe.latency_ms if t_start + 40.0 <= t <= w_end])
+    report = (
+        output[output.find("insgps run --simulate: the error table") :]
+        if "error table" in output
+        else output[-2000:]
+    )
+    figures: dict[str, object] = {
+        "duration_s": DURATION_S,
+        "cpu_percent_of_one_core": cpu,
+        "cpu_percent_graph_5_nodes": round(sum(cpu.get(n, 0.0) for n in NODES), 1),
+        "cpu_percent_simulated_receivers": (
+            round(100.0 * (sim1 - sim0) / wall, 1) if sim0 is not None and sim1 is not None else None
+        ),
+        "restarted_during_measurement": restarted,
+        "latency_ms_p50": round(float(np.percentile(window, 50)), 2) if len(window) else None,
+        "latency_ms_p99": round(float(np.percentile(window, 99)), 2) if len(window) else None,
+        "latency_ms_max": round(float(window.max()), 2) if len(window) else None,
+        "latency_samples": len(window),
+        "load_average_1_5_15": [round(x, 2) for x in load],
+        "exit_status": proc.returncode,
+        "report": report.strip().splitlines(),
+    }
+    m = re.search(r"\((\d+) lost\)", output)
+    figures["samples_lost"] = int(m.group(1)) if m else None
+    return figures
