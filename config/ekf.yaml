@@ -10,7 +10,7 @@ ekf:
     # residual sensor errors after compensation (§3.2.3: 10 deg/h, 1 mg) as first-order Gauss-Markov
     gyro_drift_sigma_dph: 10.0
     gyro_drift_time_constant_s: 1800.0
-    accel_bias_sigma_mg: 1.0
+    accel_bias_sigma_mg: 2.0                 # the shipped calibration leaves 1.2-2.3 mg (bench_filter tilt_floor)
     accel_bias_time_constant_s: 1800.0
     # receiver clock (single-receiver mode), TCXO: white frequency h0 and random-walk frequency h-2
     clock_h0_s: 2.0e-19

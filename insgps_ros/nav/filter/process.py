@@ -52,12 +52,11 @@ from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter import measurements as meas
 from insgps_ros.nav.filter import output, smoother
 from insgps_ros.nav.filter import states as ix
-from insgps_ros.nav.filter.config import FilterConfig
+from insgps_ros.nav.filter.config import SPEED_OF_LIGHT_MPS, FilterConfig
 from insgps_ros.nav.filter.engine import ImuRows, InsEngine, Steps, initial_covariance
 from insgps_ros.nav.filter.kalman import MeasurementSet, UpdateResult
 from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord, splice
 from insgps_ros.nav.filter.yaw_gsf import GsfSettings, YawGsf
-from insgps_ros.nav.gnss import batch
 from insgps_ros.nav.gnss.double_difference import (
     DdConfig,
     DoubleDifferenceEpoch,
@@ -251,8 +250,10 @@ def reception_time_ns(dd: DoubleDifferenceEpoch, remote_pos_e: FloatArray) -> in
     satellite clock, corrected to GPS time) plus the light time to ``remote_pos_e``; median over
     the satellites (module docstring)."""
     st = dd.remote.transmissions.states
-    geo = batch.geometric_ranges(st.pos_e, np.asarray(remote_pos_e, dtype=np.float64))
-    return int(np.median(st.gps_ns + np.round(geo.transit_s * NS_PER_S).astype(np.int64)))
+    # the Earth's rotation during transit changes the range by < 40 m: 0.13 us, left out here
+    rng = np.linalg.norm(st.pos_e - np.asarray(remote_pos_e, dtype=np.float64), axis=1)
+    transit_s = rng / SPEED_OF_LIGHT_MPS
+    return int(np.median(st.gps_ns + np.round(transit_s * NS_PER_S).astype(np.int64)))
 
 
 def _heading_of_state(state: StrapdownState) -> float:
@@ -425,7 +426,7 @@ class ForwardPass:
             nxt_gnss: PreparedEpoch | None = None
             if src is not None:
                 while src.peek_tag() is not None:
-                    approx = meas.antenna(eng.state, self.cfg.lever_arm_b_m, eng.last_omega_ib_b).pos_e
+                    approx = eng.state.pos_e + eng.state.dcm_e_b @ self.cfg.lever_arm_b_m
                     ep = src.prepare(approx)
                     if ep is None or ep.reception_ns <= eng.state.gps_ns:
                         if ep is not None:
