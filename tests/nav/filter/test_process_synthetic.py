@@ -61,6 +61,46 @@ def test_dd_and_heading_accuracy_and_consistency(run: helpers.Run) -> None:
     err = ev.errors(res.forward, run.reference)
     sd = res.forward.sd_enu_m[err.rows]
     assert np.mean(np.abs(err.pos[:, [1, 0, 2]]) < 3 * sd) > 0.97
+    _sd_columns_are_the_covariance(res.forward)
+
+
+def _sd_columns_are_the_covariance(sol: object) -> None:
+    """The sd_ columns equal the 9x9 covariance mapped by numerical Jacobians of the output."""
+    from insgps_ros.nav.attitude import quat_mult, quat_normalize, rotvec_to_quat
+    from insgps_ros.nav.strapdown import to_geodetic
+
+    for k in (100, 200):
+        i = sol.p_nav_rows[k]  # type: ignore[attr-defined]
+        pos, vel, q = sol.pos_e[i], sol.vel_e[i], sol.q_e_b[i]  # type: ignore[attr-defined]
+        base = to_geodetic(pos[None], vel[None], q[None])
+        m_rad, n_rad = earth.radii_of_curvature(float(base.lat_rad[0]))
+        jac = np.zeros((9, 9))
+        for j in range(9):
+            d = np.zeros(9)
+            d[j] = 1e-6
+            g = to_geodetic(
+                (pos + d[0:3])[None],
+                (vel + d[3:6])[None],
+                quat_normalize(quat_mult(rotvec_to_quat(d[6:9]), q))[None],
+            )
+            h = float(base.height_m[0])
+            jac[:, j] = (
+                np.array(
+                    [
+                        (g.lon_rad[0] - base.lon_rad[0]) * (n_rad + h) * np.cos(base.lat_rad[0]),
+                        (g.lat_rad[0] - base.lat_rad[0]) * (m_rad + h),
+                        g.height_m[0] - base.height_m[0],
+                        *(g.vel_l[0] - base.vel_l[0]),
+                        g.roll_rad[0] - base.roll_rad[0],
+                        g.pitch_rad[0] - base.pitch_rad[0],
+                        (g.heading_rad[0] - base.heading_rad[0] + np.pi) % (2 * np.pi) - np.pi,
+                    ]
+                )
+                / 1e-6
+            )
+        want = np.sqrt(np.diag(jac @ sol.p_nav[k] @ jac.T))  # type: ignore[attr-defined]
+        got = np.concatenate([sol.sd_enu_m[i], sol.sd_vel_enu[i], sol.sd_att_rad[i]])  # type: ignore[attr-defined]
+        np.testing.assert_allclose(got, want, rtol=2e-3)
 
 
 def test_outage_coasts_then_recovers_without_a_jump(run: helpers.Run) -> None:
