@@ -59,6 +59,10 @@ class LatencyProbe:
         self.node: Any = Node("latency_probe", context=self.context)
         self.latency_ms: list[tuple[float, float]] = []  # (wall time, latency)
         self.node.create_subscription(InsState, topics.INS_STATE, self._on_state, qos.SENSOR)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
@@ -68,11 +72,9 @@ class LatencyProbe:
         self.latency_ms.append((time.monotonic(), (now - newest_sample) / 1e6))
 
     def _spin(self) -> None:
-        import rclpy
-
         while self.context.ok():
             try:
-                rclpy.spin_once(self.node, timeout_sec=0.2)
+                self.executor.spin_once(timeout_sec=0.2)
             except Exception:
                 return
 
