@@ -59,6 +59,10 @@ class SamplerApp:
             assert s.nidaq is not None
             self.backend = NidaqBackend(s.nidaq, self.clock)
         self.tagger = SampleTagger(s.tagger, simulated=self.backend.simulated)
+        # rows of 10 samples on the 1/64 s GPS grid: block boundaries placed right after them
+        self.align = s.tagger.timing_mode == "local_clock"
+        self.sample_period_ns = round(1e9 / s.rate_hz)
+        self.row_period_ns = self.sample_period_ns * s.block_samples
         self.units = RawImuBlock.UNITS_VOLTS
         self.lock = threading.Lock()
         self.estimate: ClockEstimate | None = None
@@ -90,7 +94,7 @@ class SamplerApp:
             return
         while not self.stop.is_set():
             try:
-                block = self.backend.read_block(0.5)
+                block = self.backend.read_block(0.5, *self._aligned_size())
             except DataError as err:
                 self._error(str(err))
                 if self.stop.wait(1.0):
@@ -117,6 +121,29 @@ class SamplerApp:
                     self.tagger.counts["publish_failed_samples"] += tagged.num_samples
                     self._error(f"block {tagged.sequence} not published: {err}")
             self.rate_window = [*self.rate_window[-99:], (time.monotonic(), self.tagger.counts["samples"])]
+
+    def _aligned_size(self) -> tuple[int, ...]:
+        """Block size that ends with the first sample after the next 64 Hz row boundary of GPS time
+        (``row_aligned_blocks``), so that each block completes one row of the consumers and nothing
+        waits for the next block: () (the backend's fixed size) otherwise, or without a clock yet."""
+        backend: Any = self.backend
+        if not self.align or self.estimate is None or not hasattr(backend, "next_index"):
+            return ()
+        with self.lock:
+            estimate = self.estimate
+        assert estimate is not None
+        first = int(backend.next_index)
+        t_first = estimate.gps_ns(backend.local_of(first))
+        row = self.row_period_ns
+        boundary = (t_first // row + 1) * row - self.sample_period_ns  # last grid sample of the row
+        # samples up to and including the first one at or after that grid sample (interpolation)
+        n = 1
+        while (
+            estimate.gps_ns(backend.local_of(first + n - 1)) < boundary
+            and n < 4 * self.settings.block_samples
+        ):
+            n += 1
+        return (n,)
 
     def _error(self, message: str) -> None:
         if not self.errors or self.errors[-1] != message:

@@ -33,8 +33,10 @@ class SimulatedDaqSettings:
     def __post_init__(self) -> None:
         sample_period_ns(self.rate_hz)
         if self.block_samples < 1 or self.buffer_s * self.rate_hz < self.block_samples:
-            raise DaqError(f"simulated DAQ: block_samples {self.block_samples} must be >= 1 and fit in "
-                           f"buffer_s {self.buffer_s} s")
+            raise DaqError(
+                f"simulated DAQ: block_samples {self.block_samples} must be >= 1 and fit in "
+                f"buffer_s {self.buffer_s} s"
+            )
 
 
 class SimulatedDaq:
@@ -42,11 +44,19 @@ class SimulatedDaq:
     simulated = True
     timing_mode: TimingMode = "local_clock"
 
-    def __init__(self, settings: SimulatedDaqSettings, world: SimWorld, clock: SimulatedLocalClock,
-                 trajectory: Trajectory, imu: MotionPakSimulator) -> None:
+    def __init__(
+        self,
+        settings: SimulatedDaqSettings,
+        world: SimWorld,
+        clock: SimulatedLocalClock,
+        trajectory: Trajectory,
+        imu: MotionPakSimulator,
+    ) -> None:
         if abs(imu.model.sample_rate_hz - settings.rate_hz) > 1e-9:
-            raise DaqError(f"simulated DAQ: rate {settings.rate_hz} Hz differs from the MotionPak model's "
-                           f"{imu.model.sample_rate_hz} Hz")
+            raise DaqError(
+                f"simulated DAQ: rate {settings.rate_hz} Hz differs from the MotionPak model's "
+                f"{imu.model.sample_rate_hz} Hz"
+            )
         self.settings = settings
         self.rate_hz = settings.rate_hz
         self.world = world
@@ -74,10 +84,20 @@ class SimulatedDaq:
         assert self._start_local is not None
         return self._start_local + index * self.period_ns
 
-    def read_block(self, timeout_s: float) -> DaqBlock | None:
+    @property
+    def next_index(self) -> int:
+        """Index of the next sample to be read."""
+        return self._next
+
+    def local_of(self, index: int) -> int:
+        """Local-clock time of sample ``index`` (the sample clock is the local oscillator)."""
+        return self._local(index)
+
+    def read_block(self, timeout_s: float, num_samples: int | None = None) -> DaqBlock | None:
+        """The next ``num_samples`` (default ``block_samples``) once the last of them is taken."""
         if self._start_local is None:
             raise DaqError("simulated DAQ: read_block before start")
-        n = self.settings.block_samples
+        n = self.settings.block_samples if num_samples is None else max(1, int(num_samples))
         last_true = self.clock.true_at(self._local(self._next + n - 1))
         deadline = self.world.true_gps_ns() + round(timeout_s * 1e9 * self.world.realtime_factor)
         if last_true > deadline:
@@ -86,7 +106,7 @@ class SimulatedDaq:
         if not self.world.sleep_until(last_true, self._stop):
             return None
         now_local = self.clock.now_ns()
-        newest = (now_local - self._start_local) // self.period_ns          # last sample taken by now
+        newest = (now_local - self._start_local) // self.period_ns  # last sample taken by now
         capacity = round(self.settings.buffer_s * self.rate_hz)
         lost = max(0, int(newest - capacity + 1 - self._next))
         first = self._next + lost
@@ -95,8 +115,10 @@ class SimulatedDaq:
         true_ns = self.clock.true_at_array(local)
         end_ns = self.trajectory.start_gps_ns + round(self.trajectory.duration_s * 1e9)
         if true_ns[-1] > end_ns:
-            raise DaqError(f"simulated DAQ: the simulated trajectory ended at GPS {end_ns} ns "
-                           f"({self.trajectory.duration_s:.0f} s); run shorter or simulate longer")
+            raise DaqError(
+                f"simulated DAQ: the simulated trajectory ended at GPS {end_ns} ns "
+                f"({self.trajectory.duration_s:.0f} s); run shorter or simulate longer"
+            )
         truth = self.trajectory.sample_gps(true_ns)
         volts = self.imu.sample_volts(true_ns, truth.omega_ib_b, truth.f_b)
         self._next = first + n

@@ -59,7 +59,6 @@ class RowStore:
         return int(self.t[-1]) if len(self.t) else 0
 
 
-
 class RowBuilder:
     def __init__(self, compensator: ImuCompensator, history_s: float) -> None:
         self.compensator = compensator
@@ -67,6 +66,7 @@ class RowBuilder:
         self.resampler = GridResampler(design.sample_period_ns)
         self.store = RowStore(design.output_period_ns, round(history_s * NS_PER_S))
         self.counts: Counter[str] = Counter()
+        self._group_ns = design.sample_period_ns * design.average
 
     def add_samples(self, times_ns: IntArray, samples: FloatArray) -> tuple[int, bool]:
         """(new rows, joined): joined is False when the new rows do not follow the stored ones."""
@@ -85,7 +85,15 @@ class RowBuilder:
         for grid, values in self.resampler.process(t, samples):
             if averager.next_sample_ns is not None and int(grid[0]) != averager.next_sample_ns:
                 self.counts["sample_gaps"] += 1
-                averager.reset()                    # restart the low-pass after the gap
+                averager.reset()  # restart the low-pass after the gap
+            if averager.next_sample_ns is None:
+                # start the averaging groups on the absolute GPS grid of the output rate, so that
+                # rows are at the same times in every process and a block cut there completes one
+                keep = grid % self._group_ns == 0
+                if not keep.any():
+                    continue
+                first = int(np.argmax(keep))
+                grid, values = grid[first:], values[first:]
             block = self.compensator.process(int(grid[0]), values)
             if len(block) == 0:
                 continue
