@@ -129,6 +129,82 @@ def _number(text: str) -> float:
     return value
 
 
+@dataclass(frozen=True)
+class _Record:
+    """One navigation record with its first line decoded: satellite number, epoch, column starts.
+
+    RINEX 3: ``Xnn yyyy mm dd hh mm ss`` then the clock fields from column 23, orbit fields from
+    column 4; RINEX 2: ``nn yy mm dd hh mm ss.s`` then column 22, orbit fields from column 3. The
+    epoch is calendar fields in the record's own time scale (GPS, GST, BDT or UTC for GLONASS).
+    """
+
+    lines: list[str]
+    system: GnssSystem
+    prn: int
+    year: int
+    month: int
+    day: int
+    hour: int
+    minute: int
+    sec_ns: int
+    clock_start: int
+    orbit_start: int
+
+    @classmethod
+    def decode(cls, lines: list[str], rinex3: bool, system: GnssSystem, orbit_lines: int) -> _Record:
+        """Check the line count and decode the first line; ValueError naming what is wrong."""
+        if len(lines) < orbit_lines + 1:
+            raise ValueError(f"record has {len(lines)} lines, a {system.name} record has {orbit_lines + 1}")
+        first = lines[0]
+        if rinex3:
+            prn_text = first[1:3]
+            date = (first[4:8], first[9:11], first[12:14], first[15:17], first[18:20], first[21:23])
+            clock_start, orbit_start = 23, 4
+        else:
+            prn_text = first[0:2]
+            date = (first[3:5], first[6:8], first[9:11], first[12:14], first[15:17], first[17:22])
+            clock_start, orbit_start = 22, 3
+        try:
+            year = int(date[0]) if rinex3 else timesys.full_year(int(date[0]))
+            record = cls(lines, system, int(prn_text), year, int(date[1]), int(date[2]), int(date[3]),
+                         int(date[4]), timesys.seconds_text_to_ns(date[5]), clock_start, orbit_start)
+            record.calendar_ns()      # an impossible date is a bad epoch line
+        except ValueError as err:
+            raise ValueError(f"bad satellite/epoch {first[:23]!r}: {err}") from err
+        return record
+
+    def calendar_ns(self) -> int:
+        """The epoch as ns since 1980-01-06 00:00:00 of the record's own (continuous) time scale."""
+        return timesys.calendar_to_ns(self.year, self.month, self.day, self.hour, self.minute, self.sec_ns)
+
+    def value(self, line_index: int, slot: int, name: str, optional: bool = False) -> float:
+        """Field ``slot`` (0-3) of orbit line ``line_index`` (0 = the clock fields of the epoch line).
+
+        A missing line reads as blank; blank or unreadable -> ValueError naming the field, or NaN
+        when ``optional``.
+        """
+        if line_index == 0:
+            line, start = self.lines[0], self.clock_start
+        else:
+            line = self.lines[line_index] if line_index < len(self.lines) else ""
+            start = self.orbit_start
+        text = line[start + slot * _FIELD:start + (slot + 1) * _FIELD]
+        try:
+            return _number(text)
+        except ValueError as err:
+            if optional:
+                return math.nan
+            raise ValueError(f"field {name} (orbit line {line_index}) = {text.strip()!r}: {err}") from err
+
+    def kepler_values(self, fields: tuple[tuple[str, int, int, str, bool], ...]) -> dict[str, float | int]:
+        """The fields of a Keplerian record by the table (attribute, line, slot, name, integer)."""
+        values: dict[str, float | int] = {}
+        for attr, line_index, slot, name, integer in fields:
+            v = self.value(line_index, slot, name)
+            values[attr] = int(v) if integer else v
+        return values
+
+
 def read_nav_file(source: Source, *, strict: bool = False) -> NavResult:
     """Read a RINEX 2/3 navigation file or byte stream; GPS LNAV records -> :class:`GpsEphemeris`."""
     path = source_name(source)
@@ -184,7 +260,7 @@ def _read_records(cur: LineCursor, result: NavResult) -> None:
             elif system is GnssSystem.GLONASS:
                 eph = _glonass_record(record, rinex3)
             else:
-                eph = _kepler_record(record, system)
+                eph = _kepler_record(record, rinex3, system)
         except ValueError as err:
             stats.skip(f"unreadable {name} record", start, str(err))
             continue
@@ -218,158 +294,70 @@ def _is_record_start(line: str, rinex3: bool) -> bool:
 _KEPLER_FIELDS = tuple(f for f in _GPS_FIELDS if f[0] not in ("ura_m", "health", "tgd_s", "iodc"))
 
 
-def _kepler_record(record: list[str], system: GnssSystem) -> GpsEphemeris | None:
-    """A Galileo or BeiDou record (RINEX 3) -> ephemeris; None for a Galileo F/NAV record."""
-    if len(record) < _GPS_ORBIT_LINES + 1:
-        raise ValueError(f"record has {len(record)} lines, a {system.name} record has 8")
-    first = record[0]
-    try:
-        prn = int(first[1:3])
-        date = (first[4:8], first[9:11], first[12:14], first[15:17], first[18:20], first[21:23])
-        sec_ns = timesys.seconds_text_to_ns(date[5])
-        # the epoch is in the satellite's own time scale: read it as a GPS calendar time to get
-        # that scale's week and seconds of week
-        toc_ns = timesys.to_gps_ns(int(date[0]), int(date[1]), int(date[2]), int(date[3]), int(date[4]),
-                                   sec_ns, "GPS")
-    except ValueError as err:
-        raise ValueError(f"bad satellite/epoch {first[:23]!r}: {err}") from err
-
-    def value(line_index: int, slot: int, name: str, optional: bool = False) -> float:
-        line, start = (first, 23) if line_index == 0 else (
-            record[line_index] if line_index < len(record) else "", 4)
-        text = line[start + slot * _FIELD:start + (slot + 1) * _FIELD]
-        try:
-            return _number(text)
-        except ValueError as err:
-            if optional:
-                return math.nan
-            raise ValueError(f"field {name} (orbit line {line_index}) = {text.strip()!r}: {err}") from err
-
-    toc_week, toc_tow = to_week_tow(toc_ns)
+def _kepler_record(lines: list[str], rinex3: bool, system: GnssSystem) -> GpsEphemeris | None:
+    """A Galileo (I/NAV or F/NAV) or BeiDou record (RINEX 3) -> ephemeris; None for a Galileo record
+    of neither I/NAV nor F/NAV."""
+    rec = _Record.decode(lines, rinex3, system, _GPS_ORBIT_LINES)
+    # the epoch is in the satellite's own time scale: read it as a GPS calendar time to get that
+    # scale's week and seconds of week
+    toc_week, toc_tow = to_week_tow(rec.calendar_ns())
     nav_message = ""
     if system is GnssSystem.BEIDOU:
         toc_week -= BDT_MINUS_GPS_WEEKS
-        health = int(value(6, 1, "SatH1"))
-        tgd = value(6, 2, "TGD1 B1/B3")
-        aodc = value(7, 1, "AODC", optional=True)
+        health = int(rec.value(6, 1, "SatH1"))
+        tgd = rec.value(6, 2, "TGD1 B1/B3")
+        aodc = rec.value(7, 1, "AODC", optional=True)
         iodc = int(aodc) if math.isfinite(aodc) else -1
     else:
-        sources = int(value(5, 1, "data sources"))
+        sources = int(rec.value(5, 1, "data sources"))
         iodc = -1
         if sources & 0b101:
-            health = int(value(6, 1, "SV health")) & _GAL_E1B_HEALTH_BITS
-            tgd = value(6, 3, "BGD E5b/E1")
+            health = int(rec.value(6, 1, "SV health")) & _GAL_E1B_HEALTH_BITS
+            tgd = rec.value(6, 3, "BGD E5b/E1")
         elif sources & 0b10:
             nav_message = "F/NAV"
-            health = (int(value(6, 1, "SV health")) >> 3) & _GAL_E1B_HEALTH_BITS
-            tgd = _E1_E5A_RATIO_SQ * value(6, 2, "BGD E5a/E1")
+            health = (int(rec.value(6, 1, "SV health")) >> 3) & _GAL_E1B_HEALTH_BITS
+            tgd = _E1_E5A_RATIO_SQ * rec.value(6, 2, "BGD E5a/E1")
         else:
             return None
-    week_field = int(value(5, 2, "week"))
+    week_field = int(rec.value(5, 2, "week"))
     week = toc_week + ((week_field - toc_week + 512) % 1024) - 512
-    tx = value(7, 0, "transmission time", optional=True)
+    tx = rec.value(7, 0, "transmission time", optional=True)
     if not math.isfinite(tx) or abs(tx) >= _UNKNOWN_TX_TIME_S:
         tx = -1.0
-    accuracy = value(6, 0, "SV accuracy", optional=True)
-    values: dict[str, float | int] = {}
-    for attr, line_index, slot, name, integer in _KEPLER_FIELDS:
-        v = value(line_index, slot, name)
-        values[attr] = int(v) if integer else v
-    return GpsEphemeris(prn=prn, week=week, toc_s=toc_tow, fit_interval_h=4.0, transmission_tow_s=tx,
+    accuracy = rec.value(6, 0, "SV accuracy", optional=True)
+    return GpsEphemeris(prn=rec.prn, week=week, toc_s=toc_tow, fit_interval_h=4.0, transmission_tow_s=tx,
                         health=health, tgd_s=tgd, iodc=iodc,
                         ura_m=accuracy if math.isfinite(accuracy) and accuracy > 0 else 2.0,
-                        system=system, nav_message=nav_message, **values)  # type: ignore[arg-type]
+                        system=system, nav_message=nav_message,
+                        **rec.kepler_values(_KEPLER_FIELDS))  # type: ignore[arg-type]
 
 
-def _gps_record(record: list[str], rinex3: bool) -> GpsEphemeris:
+def _gps_record(lines: list[str], rinex3: bool) -> GpsEphemeris:
     """Decode one GPS record; ValueError naming the field that is missing or unreadable."""
-    if len(record) < _GPS_ORBIT_LINES + 1:
-        raise ValueError(f"record has {len(record)} lines, a GPS record has 8")
-    first = record[0]
-    if rinex3:
-        prn_text = first[1:3]
-        date = (first[4:8], first[9:11], first[12:14], first[15:17], first[18:20], first[21:23])
-        clock_start, orbit_start = 23, 4
-    else:
-        prn_text = first[0:2]
-        date = (first[3:5], first[6:8], first[9:11], first[12:14], first[15:17], first[17:22])
-        clock_start, orbit_start = 22, 3
-    try:
-        prn = int(prn_text)
-        year = int(date[0])
-        if not rinex3:
-            year = timesys.full_year(year)
-        sec_ns = timesys.seconds_text_to_ns(date[5])
-        toc_ns = timesys.to_gps_ns(year, int(date[1]), int(date[2]), int(date[3]), int(date[4]),
-                                   sec_ns, "GPS")
-    except ValueError as err:
-        raise ValueError(f"bad satellite/epoch {first[:23]!r}: {err}") from err
-
-    def field_value(line_index: int, slot: int, name: str, optional: bool = False) -> float:
-        if line_index == 0:
-            start = clock_start + slot * _FIELD
-            text = first[start:start + _FIELD]
-        else:
-            line = record[line_index] if line_index < len(record) else ""
-            start = orbit_start + slot * _FIELD
-            text = line[start:start + _FIELD]
-        try:
-            return _number(text)
-        except ValueError as err:
-            if optional:
-                return math.nan
-            raise ValueError(f"field {name} (orbit line {line_index}) = {text.strip()!r}: {err}") from err
-
-    toc_week, toc_tow = to_week_tow(toc_ns)
-    week_field = int(field_value(5, 2, "GPS week"))
+    rec = _Record.decode(lines, rinex3, GnssSystem.GPS, _GPS_ORBIT_LINES)
+    toc_week, toc_tow = to_week_tow(rec.calendar_ns())     # the time of clock is GPS time
+    week_field = int(rec.value(5, 2, "GPS week"))
     week = toc_week + ((week_field - toc_week + 512) % 1024) - 512
-    fit = field_value(7, 1, "fit interval", optional=True)
+    fit = rec.value(7, 1, "fit interval", optional=True)
     if not math.isfinite(fit) or fit == 0.0:
         fit = 4.0
     elif fit == 1.0:
         fit = 6.0
-    tx = field_value(7, 0, "transmission time", optional=True)
+    tx = rec.value(7, 0, "transmission time", optional=True)
     if not math.isfinite(tx) or abs(tx) >= _UNKNOWN_TX_TIME_S:
         tx = -1.0
-    values: dict[str, float | int] = {}
-    for attr, line_index, slot, name, integer in _GPS_FIELDS:
-        value = field_value(line_index, slot, name)
-        values[attr] = int(value) if integer else value
-    return GpsEphemeris(prn=prn, week=week, toc_s=toc_tow, fit_interval_h=fit,
-                        transmission_tow_s=tx, **values)  # type: ignore[arg-type]
+    return GpsEphemeris(prn=rec.prn, week=week, toc_s=toc_tow, fit_interval_h=fit,
+                        transmission_tow_s=tx, **rec.kepler_values(_GPS_FIELDS))  # type: ignore[arg-type]
 
 
-def _glonass_record(record: list[str], rinex3: bool) -> GlonassEphemeris:
+def _glonass_record(lines: list[str], rinex3: bool) -> GlonassEphemeris:
     """A GLONASS record -> ephemeris; ValueError naming the field that is missing or unreadable."""
-    if len(record) < _GLONASS_ORBIT_LINES + 1:
-        raise ValueError(f"record has {len(record)} lines, a GLONASS record has 4")
-    first = record[0]
-    if rinex3:
-        prn_text = first[1:3]
-        date = (first[4:8], first[9:11], first[12:14], first[15:17], first[18:20], first[21:23])
-        clock_start, orbit_start = 23, 4
-    else:
-        prn_text = first[0:2]
-        date = (first[3:5], first[6:8], first[9:11], first[12:14], first[15:17], first[17:22])
-        clock_start, orbit_start = 22, 3
-    try:
-        prn = int(prn_text)
-        year = int(date[0]) if rinex3 else timesys.full_year(int(date[0]))
-        sec_ns = timesys.seconds_text_to_ns(date[5])
-        # the epoch (tb) is UTC: a UTC calendar time read as continuous, then the leap seconds
-        utc_ns = timesys.calendar_to_ns(year, int(date[1]), int(date[2]), int(date[3]), int(date[4]), sec_ns)
-        leap = leap_seconds_at(dt.date(year, int(date[1]), int(date[2])))
-    except ValueError as err:
-        raise ValueError(f"bad satellite/epoch {first[:23]!r}: {err}") from err
-
-    def value(line_index: int, slot: int, name: str) -> float:
-        line, start = (first, clock_start) if line_index == 0 else (record[line_index], orbit_start)
-        text = line[start + slot * _FIELD:start + (slot + 1) * _FIELD]
-        try:
-            return _number(text)
-        except ValueError as err:
-            raise ValueError(f"field {name} (orbit line {line_index}) = {text.strip()!r}: {err}") from err
-
+    rec = _Record.decode(lines, rinex3, GnssSystem.GLONASS, _GLONASS_ORBIT_LINES)
+    # the epoch (tb) is UTC: a UTC calendar time read as continuous, then the leap seconds
+    utc_ns = rec.calendar_ns()
+    leap = leap_seconds_at(dt.date(rec.year, rec.month, rec.day))
+    value = rec.value
     channel = round(value(2, 3, "frequency number"))
     if channel not in _GLONASS_CHANNELS:
         raise ValueError(f"field frequency number (orbit line 2) = {channel}: outside -7..+6")
@@ -387,7 +375,7 @@ def _glonass_record(record: list[str], rinex3: bool) -> GlonassEphemeris:
     vel = tuple(_KM * value(i, 1, f"{axis} velocity") for i, axis in ((1, "X"), (2, "Y"), (3, "Z")))
     acc = tuple(_KM * value(i, 2, f"{axis} acceleration") for i, axis in ((1, "X"), (2, "Y"), (3, "Z")))
     return GlonassEphemeris(
-        prn=prn, frequency_channel=channel, toe_gps_ns=toe_gps_ns,
+        prn=rec.prn, frequency_channel=channel, toe_gps_ns=toe_gps_ns,
         pos_e_m=pos, vel_e_mps=vel, acc_e_mps2=acc,  # type: ignore[arg-type]
         minus_tau_n_s=value(0, 0, "-TauN"), gamma_n=value(0, 1, "+GammaN"),
         health=int(value(1, 3, "health")), age_days=int(value(3, 3, "age of operation")),
