@@ -31,11 +31,11 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from insgps_ros.nodes.domains import lease_domain
+from insgps_ros.nodes.domains import DomainLease, lease_domain
 
 DURATION_S = float(os.environ.get("INSGPS_BENCH_DAEMON_S", "240"))
 # INSGPS_BENCH_REALTIME_PRIORITY: run with this realtime_priority for the imu_sampler and the
@@ -128,22 +128,22 @@ def _histogram(x: np.ndarray) -> dict[str, int]:
     return {f"{lo:g}-{hi:g} ms": int(c) for lo, hi, c in zip(edges[:-1], edges[1:], counts, strict=True)}
 
 
-def run() -> dict[str, object]:
-    root = Path(tempfile.mkdtemp(prefix="insgps-bench-daemon-"))
+class Graph(NamedTuple):
+    """A running ``insgps run --simulate --record`` and where it writes."""
+
+    proc: subprocess.Popen[str]
+    run_dir: Path
+    bag: Path
+    domain: str
+    lease: DomainLease  # held until the benchmark process ends
+
+
+def start_graph(duration_s: float, config_args: list[str], prefix: str) -> Graph:
+    """Start the simulated graph on a leased ROS domain; return once the launcher wrote pids.json."""
+    root = Path(tempfile.mkdtemp(prefix=prefix))
     run_dir, bag = root / "run", root / "bag"
-    lease = lease_domain(121, 150)  # held until this process ends (tests lease 1..120)
+    lease = lease_domain(121, 150)  # tests lease 1..120
     domain = str(lease.domain_id)
-    env = dict(os.environ, ROS_DOMAIN_ID=domain)
-    config_args: list[str] = []
-    if REALTIME_PRIORITY is not None:  # the shipped config with another realtime_priority
-        config = root / "config"
-        shutil.copytree(Path(__file__).resolve().parent.parent / "config", config)
-        for name in ("imu_sampler.yaml", "mechanization.yaml"):
-            text = (config / name).read_text()
-            (config / name).write_text(
-                re.sub(r"(\n\s+realtime_priority:\s*)\d+", rf"\g<1>{REALTIME_PRIORITY}", text)
-            )
-        config_args = ["--config", str(config)]
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -152,7 +152,7 @@ def run() -> dict[str, object]:
             "run",
             "--simulate",
             "--duration",
-            f"{DURATION_S:g}",
+            f"{duration_s:g}",
             "--record",
             str(bag),
             "--run-dir",
@@ -160,14 +160,30 @@ def run() -> dict[str, object]:
             "--no-status",
             *config_args,
         ],
-        env=env,
+        env=dict(os.environ, ROS_DOMAIN_ID=domain),
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
     )
-    sim_file = run_dir / "simulation.yaml"
     while not (run_dir / "pids.json").is_file() and proc.poll() is None:
         time.sleep(0.2)
+    return Graph(proc, run_dir, bag, domain, lease)
+
+
+def run() -> dict[str, object]:
+    config_args: list[str] = []
+    if REALTIME_PRIORITY is not None:  # the shipped config with another realtime_priority
+        config = Path(tempfile.mkdtemp(prefix="insgps-bench-daemon-config-")) / "config"
+        shutil.copytree(Path(__file__).resolve().parent.parent / "config", config)
+        for name in ("imu_sampler.yaml", "mechanization.yaml"):
+            text = (config / name).read_text()
+            (config / name).write_text(
+                re.sub(r"(\n\s+realtime_priority:\s*)\d+", rf"\g<1>{REALTIME_PRIORITY}", text)
+            )
+        config_args = ["--config", str(config)]
+    graph = start_graph(DURATION_S, config_args, "insgps-bench-daemon-")
+    proc, run_dir, domain = graph.proc, graph.run_dir, graph.domain
+    sim_file = run_dir / "simulation.yaml"
     t_start = time.monotonic()  # the graph has started: --duration counts from about here
     probe = LatencyProbe(sim_file, domain)  # (its rclpy start takes seconds on a loaded machine)
     time.sleep(max(40.0 - (time.monotonic() - t_start), 0.0))

@@ -1,12 +1,13 @@
 """Load: the whole graph at 640 Hz for an hour, sampled every minute (issue 14 item 7).
 
-Runs ``insgps run --simulate --record`` for ``INSGPS_BENCH_FAULTS_MIN`` minutes (default 60) on its
-own ROS domain. Every minute it samples, per node process (the five nodes, the recorder, the
-simulated receivers): CPU over that minute (user + system time from /proc/<pid>/stat, % of one
-core) and resident memory (VmRSS from /proc/<pid>/status); and the end-to-end latency of that
-minute (the probe of ``bench_daemon``: the simulated world's true GPS time at the arrival of each
-64 Hz InsState minus the time of the newest 640 Hz sample in it), p50 / p99 / max. After the run,
-the bag's RawImuBlocks give the samples taken and lost per minute (sequence and index gaps).
+Runs ``insgps run --simulate --record`` for ``INSGPS_BENCH_FAULTS_MIN`` minutes (default 60) on
+its own leased ROS domain (``bench_daemon.start_graph``). Every minute it samples, per node process
+(the five nodes, the recorder, the simulated receivers): CPU over that minute (user + system time
+from /proc/<pid>/stat, % of one core) and resident memory (VmRSS from /proc/<pid>/status); and the
+latency of that minute (the probe of ``bench_daemon``: the simulated world's true GPS time when the
+mechanization published each 64 Hz InsState minus the time of the newest 640 Hz sample in it),
+p50 / p99 / max. After the run, the bag's RawImuBlocks give the samples taken and lost per minute
+(sequence and index gaps).
 
 Figures: the per-minute table, the memory slope of each node (least squares over the minutes after
 the first two, MB per hour: "memory flat" means near 0), the p99 of the first and the last third
@@ -18,9 +19,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -90,34 +88,9 @@ def _blocks_per_minute(bag: Path, t0_ns: int, minutes: int) -> list[dict[str, in
 
 def run() -> dict[str, object]:
     daemon = _daemon_bench()
-    root = Path(tempfile.mkdtemp(prefix="insgps-bench-faults-"))
-    run_dir, bag = root / "run", root / "bag"
-    domain = str(30 + os.getpid() % 25)
-    env = dict(os.environ, ROS_DOMAIN_ID=domain)
-    duration_s = MINUTES * 60.0
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "insgps_ros.cli",
-            "run",
-            "--simulate",
-            "--duration",
-            f"{duration_s:g}",
-            "--record",
-            str(bag),
-            "--run-dir",
-            str(run_dir),
-            "--no-status",
-        ],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    graph = daemon.start_graph(MINUTES * 60.0, [], "insgps-bench-faults-")
+    proc, run_dir, bag, domain = graph.proc, graph.run_dir, graph.bag, graph.domain
     sim_file = run_dir / "simulation.yaml"
-    while not (run_dir / "pids.json").is_file() and proc.poll() is None:
-        time.sleep(0.2)
     probe = daemon.LatencyProbe(sim_file, domain)
     t0_wall_ns = time.time_ns()
     t0 = time.monotonic()
@@ -136,7 +109,8 @@ def run() -> dict[str, object]:
                 cpu[n] = round(100.0 * (c - before) / 60.0, 1)
         prev_cpu = cpu_now
         now = time.monotonic()
-        lat = np.array([v for t, v in probe.latency_ms if now - 60.0 <= t <= now])
+        # the daemon's own latency: sample time to the mechanization's publication (bench_daemon)
+        lat = np.array([r[1] for r in probe.latency_ms if now - 60.0 <= r[0] <= now])
         table.append(
             {
                 "minute": k + 1,

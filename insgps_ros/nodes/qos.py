@@ -34,36 +34,28 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.qos import QoSProfile as _QoSProfile
 
 QoSProfile: Any = _QoSProfile  # its __init__ is not annotated
-SENSOR = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-RAW = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-EVENTS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=50,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-LATCHED = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=64,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-INPUTS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-LATCHED_INPUTS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+
+
+def _reliable(durability: DurabilityPolicy, depth: int | None) -> Any:
+    """A RELIABLE profile: keep the last ``depth`` samples, or all of them when ``depth`` is None."""
+    if depth is None:
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=durability,
+        )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=durability,
+    )
+
+
+SENSOR = _reliable(DurabilityPolicy.VOLATILE, depth=1000)
+RAW = _reliable(DurabilityPolicy.VOLATILE, depth=None)
+EVENTS = _reliable(DurabilityPolicy.VOLATILE, depth=50)
+LATCHED = _reliable(DurabilityPolicy.TRANSIENT_LOCAL, depth=64)
+# The ekf's readers of EVENTS / LATCHED writers: same reliability and durability, queue everything.
+INPUTS = _reliable(DurabilityPolicy.VOLATILE, depth=None)
+LATCHED_INPUTS = _reliable(DurabilityPolicy.TRANSIENT_LOCAL, depth=None)
