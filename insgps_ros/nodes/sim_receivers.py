@@ -12,7 +12,15 @@ and writes them when the simulated world reaches each message's output time:
 - the base (a TCP server, read by the gps_parser as ``tcp:HOST:PORT``): RTCM 3 MSM, 1005, 1019.
 
 It prints one JSON line with the pty paths and the TCP port, then streams. The observables are
-simulated ``chunk_epochs`` at a time ahead of the pace, so a long drive starts at once.
+simulated ``CHUNK_EPOCHS`` at a time ahead of the pace, so a long drive starts at once; every time
+of the config (``remote_outages_s``, the injected faults) counts from the drive's first epoch, not
+from a chunk's.
+
+Injected faults (config/gnss_sim.yaml, :class:`insgps_ros.nav.gnss.faults.RankedFaults`): the base
+stream lost (no RTCM at all for those epochs), the remote limited to its strongest satellites, a
+pseudorange blunder, a satellite gone for good, and broadcast clocks off while flagged healthy (both
+receivers relay the bad ephemeris; the observables are simulated with the true one). Satellites
+named by rank are resolved to PRNs once at start, from the simulation at that time.
 """
 
 from __future__ import annotations
@@ -34,9 +42,12 @@ import numpy as np
 from insgps_ros.io.gnss_files import load_gps_ephemerides
 from insgps_ros.io.receivers.sim import Timed, base_stream, open_pty, pty_writer, vehicle_stream
 from insgps_ros.io.timing.clocks import SimWorld
+from insgps_ros.nav.gnss import faults as gf
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-from insgps_ros.nav.gnss.simulate import simulate
+from insgps_ros.nav.gnss.simulate import SimulationConfig, SimulationResult, simulate
+from insgps_ros.nav.gnss.types import ObservationEpoch
 from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.params.spec import ConfigError
 
 log = logging.getLogger("insgps.sim_receivers")
 CHUNK_EPOCHS = 60
@@ -47,7 +58,7 @@ class Streams:
 
     def __init__(self, simulation_file: Path) -> None:
         from insgps_ros.params.gnss import load_gnss_settings
-        from insgps_ros.params.gnss_sim import load_simulation_config
+        from insgps_ros.params.gnss_sim import load_receiver_faults, load_simulation_config
         from insgps_ros.params.receiver_sim import load_sim_receiver_config
         from insgps_ros.params.simulation import load_drive, load_simulation
 
@@ -56,44 +67,81 @@ class Streams:
         self.ephemerides = load_gps_ephemerides(sim.nav_file)
         self.rcfg = load_sim_receiver_config(sim.config_file("receiver_sim.yaml"))
         self.sim_cfg = load_simulation_config(sim.config_file("gnss_sim.yaml"))
+        ranked = load_receiver_faults(sim.config_file("gnss_sim.yaml"))
         settings = load_gnss_settings(sim.config_file("gnss.yaml"))
         self.store = EphemerisStore(settings.ephemeris, self.ephemerides)
         self.iono = settings.solver.klobuchar_default
         self.interval_ns = round(self.sim_cfg.interval_s * NS_PER_S)
+        # epochs from one interval after the start to one before the end: the receiver clock bias puts
+        # the true reception times a little off the tags, and the drive must cover them
+        self.first_epoch_ns = self.drive.start_gps_ns + self.interval_ns
+        self.faults, bad_clocks = gf.resolve(ranked, self._prn_of_rank)
+        # what the receivers relay (the observables use the true orbits and clocks)
+        self.relayed = [gf.bad_ephemeris(e, bad_clocks[e.prn]) if e.prn in bad_clocks else e
+                        for e in self.ephemerides]
+        if not ranked.empty:
+            log.info("injected faults: %s; bad broadcast clocks (PRN: m) %s", self.faults, bad_clocks)
+
+    def _prn_of_rank(self, t_s: float, rank: int) -> int:
+        """The PRN of the ``rank``-th strongest satellite the remote receives ``t_s`` after the first
+        epoch."""
+        t0 = self.first_epoch_ns + round(t_s * NS_PER_S) // self.interval_ns * self.interval_ns
+        one = simulate(self.store, self.iono, dataclasses.replace(self.sim_cfg, remote_outages_s=()), t0, 1,
+                       self.drive.antenna, self.drive.base_pos_e)
+        by_cn0 = sorted(one.remote[0].observations, key=lambda o: -o.cn0_dbhz)
+        if not 1 <= rank <= len(by_cn0):
+            raise ConfigError(
+                f"gnss_sim.yaml: no satellite of rank {rank} at {t_s:g} s ({len(by_cn0)} received)")
+        return by_cn0[rank - 1].prn
+
+    def _chunk_config(self, first: int) -> SimulationConfig:
+        """The simulator's config for the chunk starting ``first`` epochs after the first epoch."""
+        offset_s = first * self.sim_cfg.interval_s
+        # a new seed per chunk: one seed would repeat the same noise and multipath in every chunk,
+        # a bias that no filter can average out (the multipath restarts every chunk instead); the
+        # outages shifted to the chunk's own first epoch (the simulator counts from there)
+        return dataclasses.replace(
+            self.sim_cfg,
+            seed=self.sim_cfg.seed + 7919 * first,
+            remote_outages_s=tuple((a - offset_s, b - offset_s) for a, b in self.sim_cfg.remote_outages_s
+                                   if b > offset_s),
+        )
 
     def _heading(self, gps_ns: int) -> tuple[float, float] | None:
         t = self.drive.trajectory.sample_gps(np.array([gps_ns], dtype=np.int64))
         return float(t.heading_rad[0]), float(t.pitch_rad[0])
 
-    def chunks(self) -> Iterator[tuple[list[Timed], list[Timed], list[Timed]]]:
-        """(vehicle data, vehicle TIM-TP, base) message lists, chunk after chunk to the drive's end."""
-        # epochs from one interval after the start to one before the end: the receiver clock bias puts
-        # the true reception times a little off the tags, and the drive must cover them
-        start = self.drive.start_gps_ns + self.interval_ns
+    def epochs(self) -> Iterator[tuple[SimulationResult, list[ObservationEpoch], list[ObservationEpoch]]]:
+        """(the simulation, remote epochs, master epochs with the faults in), chunk after chunk."""
+        start = self.first_epoch_ns
         n_total = int((self.drive.end_gps_ns - start) // self.interval_ns)
         first = 0
         while first < n_total:
             n = min(CHUNK_EPOCHS, n_total - first)
             t0 = start + first * self.interval_ns
-            # a new seed per chunk: one seed would repeat the same noise and multipath in every chunk,
-            # a bias that no filter can average out (the multipath restarts every chunk instead)
-            cfg = dataclasses.replace(self.sim_cfg, seed=self.sim_cfg.seed + 7919 * first)
-            result = simulate(self.store, self.iono, cfg, t0, n, self.drive.antenna, self.drive.base_pos_e)
+            result = simulate(self.store, self.iono, self._chunk_config(first), t0, n, self.drive.antenna,
+                              self.drive.base_pos_e)
+            yield (result, gf.apply(result.remote, self.faults, start, remote=True),
+                   gf.apply(result.master, self.faults, start, remote=False))
+            first += n
+
+    def chunks(self) -> Iterator[tuple[list[Timed], list[Timed], list[Timed]]]:
+        """(vehicle data, vehicle TIM-TP, base) message lists, chunk after chunk to the drive's end."""
+        for result, remote, master in self.epochs():
             vehicle = vehicle_stream(
-                result.remote,
+                remote,
                 result.truth.remote_pos_e,
                 result.truth.remote_vel_e,
-                self.ephemerides,
+                self.relayed,
                 self.rcfg,
                 self._heading,
             )
-            base = base_stream(result.master, self.drive.base_pos_e, self.ephemerides, self.rcfg)
+            base = base_stream(master, self.drive.base_pos_e, self.relayed, self.rcfg)
             yield (
                 [m for m in vehicle if m.what != "TIM-TP"],
                 [m for m in vehicle if m.what == "TIM-TP"],
                 base,
             )
-            first += n
 
 
 def _pace(

@@ -1,15 +1,17 @@
 """Offline tool ``gnss_sim`` (config/gnss_sim.yaml): magnitudes of the GPS observable simulator.
 
-Builds :class:`insgps_ros.nav.gnss.simulate.SimulationConfig`. Degrees in the file, radians in
-the core.
+Builds :class:`insgps_ros.nav.gnss.simulate.SimulationConfig`, and the receivers' injected faults
+(:class:`insgps_ros.nav.gnss.faults.RankedFaults`, read by the simulated receivers of ``insgps run
+--simulate``). Degrees in the file, radians in the core.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
+from insgps_ros.nav.gnss.faults import RankedFaults
 from insgps_ros.nav.gnss.propagation import StandardAtmosphere
 from insgps_ros.nav.gnss.simulate import ClockConfig, SimulationConfig
 from insgps_ros.params.files import config_path
@@ -58,7 +60,19 @@ SPECS: tuple[ParamSpec, ...] = (
     _f("cn0_zenith_dbhz", "dB-Hz", "C/N0 at the zenith", 0.0, 70.0),
     _f("cn0_horizon_dbhz", "dB-Hz", "C/N0 at the horizon", 0.0, 70.0),
     ParamSpec("building_mask_deg", list, "deg", "(azimuth from, azimuth to, minimum elevation) triples"),
-    ParamSpec("remote_outages_s", list, "s", "(start, end) pairs from the first epoch"),
+    ParamSpec("remote_outages_s", list, "s", "(start, end) pairs from the first epoch", 0.0),
+    # injected faults (insgps run --simulate; nav/gnss/faults.py), seconds from the first epoch,
+    # satellites by rank at that time (1 = the strongest the remote receives: the DD reference)
+    ParamSpec("master_outages_s", list, "s", "base stream lost: (start, end) pairs", 0.0),
+    ParamSpec("satellite_limit_s_s_n", list, "s, s, count",
+              "remote tracks only its n strongest: (start, end, n) triples", 0.0),
+    ParamSpec("pseudorange_blunders_s_rank_m", list, "s, rank, m",
+              "a remote pseudorange blunder: (time, rank, metres) triples"),
+    ParamSpec("satellite_sets_s_rank", list, "s, rank",
+              "a satellite gone from both receivers from then on: (time, rank) pairs", 0.0),
+    ParamSpec("bad_clocks_s_rank_m", list, "s, rank, m",
+              "broadcast clock off by metres, flagged healthy, in every ephemeris relayed: "
+              "(time the rank is taken, rank, metres) triples"),
     _f("nlos_probability_zenith", "", "remote: time share reflected only, at the zenith", 0.0, 0.99),
     _f("nlos_probability_horizon", "", "remote: the same at the horizon (linear in cos el)", 0.0, 0.99),
     _f("nlos_mean_duration_s", "s", "mean duration of a reflection episode", 0.01, 1e5),
@@ -130,6 +144,50 @@ def build(p: Params) -> SimulationConfig:
         nlos_delay_m=_ordered(p, "nlos_delay_m"),
         nlos_cn0_loss_dbhz=_ordered(p, "nlos_cn0_loss_dbhz"),
     )
+
+
+def _groups(p: Params, key: str, size: int, what: str) -> list[tuple[float, ...]]:
+    values = p.numbers(key)
+    if len(values) % size:
+        raise p.error(key, f"value {values!r} not allowed; expected {what}")
+    return [tuple(values[i:i + size]) for i in range(0, len(values), size)]
+
+
+def build_faults(p: Params) -> RankedFaults:
+    outages = _groups(p, "master_outages_s", 2, "(start, end) pairs with end > start")
+    limits = _groups(p, "satellite_limit_s_s_n", 3, "(start, end, n) triples, end > start, whole n >= 1")
+    blunders = _groups(p, "pseudorange_blunders_s_rank_m", 3, "(time >= 0, whole rank >= 1, metres) triples")
+    sets = _groups(p, "satellite_sets_s_rank", 2, "(time, whole rank >= 1) pairs")
+    clocks = _groups(p, "bad_clocks_s_rank_m", 3, "(time >= 0, whole rank >= 1, metres) triples")
+    def whole(x: float) -> bool:
+        return x >= 1 and x == int(x)
+
+    checks: tuple[tuple[str, list[tuple[float, ...]], Callable[[tuple[float, ...]], bool], str], ...] = (
+        ("master_outages_s", outages, lambda g: g[1] > g[0], "(start, end) pairs with end > start"),
+        ("satellite_limit_s_s_n", limits, lambda g: g[1] > g[0] and whole(g[2]),
+         "(start, end, n) triples, end > start, whole n >= 1"),
+        ("pseudorange_blunders_s_rank_m", blunders, lambda g: g[0] >= 0 and whole(g[1]),
+         "(time >= 0, whole rank >= 1, metres) triples"),
+        ("satellite_sets_s_rank", sets, lambda g: whole(g[1]), "(time, whole rank >= 1) pairs"),
+        ("bad_clocks_s_rank_m", clocks, lambda g: g[0] >= 0 and whole(g[1]),
+         "(time >= 0, whole rank >= 1, metres) triples"),
+    )
+    for key, groups, ok, what in checks:
+        if not all(ok(g) for g in groups):
+            raise p.error(key, f"value {p.numbers(key)!r} not allowed; expected {what}")
+    return RankedFaults(
+        master_outages_s=tuple((a, b) for a, b in outages),
+        satellite_limit=tuple((a, b, int(n)) for a, b, n in limits),
+        pseudorange_blunders=tuple((t, int(r), m) for t, r, m in blunders),
+        satellite_sets=tuple((t, int(r)) for t, r in sets),
+        bad_clocks=tuple((t, int(r), m) for t, r, m in clocks),
+    )
+
+
+def load_receiver_faults(path: Path | None = None, overrides: Mapping[str, object] | None = None
+                         ) -> RankedFaults:
+    """The simulated receivers' injected faults of ``path`` (default config/gnss_sim.yaml)."""
+    return build_faults(load_node(path or config_path(FILE), NODE, SPECS, overrides))
 
 
 def _ordered(p: Params, key: str) -> tuple[float, float]:

@@ -108,7 +108,7 @@ def vehicle_stream(epochs: Sequence[ObservationEpoch], pos_e: Sequence[FloatArra
         if cfg.nav_pvt:
             out.append(Timed(t + latency, ubx_encode.nav_pvt(t, pos, vel, len(epoch.observations)),
                              "NAV-PVT"))
-        if cfg.relposned_baseline_m > 0:
+        if cfg.relposned_baseline_m > 0 and epoch.observations:  # no satellites (a tunnel): no heading
             attitude = heading(t) if heading is not None else _course(pos, vel, cfg.relposned_min_speed_mps)
             if attitude is not None:
                 sigma = math.radians(cfg.relposned_sigma_deg)
