@@ -13,7 +13,9 @@ Data:
 - static_pair rover (Septentrio, open sky, G+E+C) against its reference coordinates: what the
   robust estimator costs where there is nothing to reject.
 Figures: epochs solved, 95 % and RMS horizontal error, share of east/north errors inside
-2 sigma, SPP seconds per epoch (CPU of this process). Run: ``python benchmarks/run.py urban``.
+2 sigma, SPP seconds per epoch (CPU of this process). The simulation also runs DGPS against its
+open-sky master (``dgps_*``: the same steps in the double differences, with ``dgps_epochs`` the
+epochs solved by DGPS rather than its SPP fallback). Run: ``python benchmarks/run.py urban``.
 """
 
 from __future__ import annotations
@@ -111,7 +113,49 @@ def simulated() -> dict[str, Any]:
     for name, solver in _steps(settings, "ublox").items():
         errors, sigmas, cpu = _solve(res.remote, truth.get, store, solver, iono)
         out[name] = _figures(errors, sigmas, len(res.remote), cpu)
+    # DGPS against the simulated master (open sky) on the same epochs: the same steps, the
+    # robust estimator and C/N0 weighting shared with SPP (nav/gnss/solutions.py)
+    for name, (solver, dd) in _dgps_steps(settings, "ublox").items():
+        errors, sigmas, cpu, n_dgps = _solve_dgps(res.remote, res.master, helpers.MASTER_POS_E, truth.get,
+                                                  store, solver, dd, iono)
+        out["dgps_" + name] = {**_figures(errors, sigmas, len(res.remote), cpu), "dgps_epochs": n_dgps}
     return out
+
+
+def _dgps_steps(settings: Any, kind: str) -> dict[str, Any]:
+    """DGPS steps, each on top of the one before: ``fde``, ``fde_more_exclusions``, ``cn0`` (the
+    receiver type's C/N0 weighting in the double differences, ``dd_cn0_weighting``), ``robust``
+    (MSAC + Tukey + FDE with C/N0), and ``robust_no_cn0`` (config/gnss.yaml as shipped)."""
+    plain = settings.for_receiver("generic")
+    cn0 = dataclasses.replace(settings, dd_cn0_weighting=True).for_receiver(kind)
+    shipped = settings.for_receiver(kind)
+    return {
+        "fde": (dataclasses.replace(plain.solver, robust="fde"), plain.dd),
+        "fde_more_exclusions": (dataclasses.replace(plain.solver, robust="fde", max_exclusions=6), plain.dd),
+        "cn0": (dataclasses.replace(cn0.solver, robust="fde"), cn0.dd),
+        "robust": (dataclasses.replace(cn0.solver, robust="m_estimator"), cn0.dd),
+        "robust_no_cn0": (dataclasses.replace(shipped.solver, robust="m_estimator"), shipped.dd),
+    }
+
+
+def _solve_dgps(remote: list, master: list, master_pos_e: Any, truth_at: Any, store: Any, solver: Any,
+                dd: Any, iono: Any) -> tuple[np.ndarray, np.ndarray, float, int]:
+    from insgps_ros.nav import earth
+    from insgps_ros.nav.gnss.pipeline import dgps_solutions
+    from insgps_ros.nav.gnss.solutions import cov_enu
+
+    errors, sigmas = [], []
+    t0 = time.process_time()
+    sols = list(dgps_solutions(remote, master, master_pos_e, store, solver, dd, iono))
+    cpu = time.process_time() - t0
+    for sol in sols:
+        truth = truth_at(sol.gps_ns)
+        if truth is None:
+            continue
+        lat, lon, _ = earth.ecef_to_geodetic(truth)
+        errors.append(earth.dcm_e_l(lat, lon).T @ (sol.pos_e - truth))
+        sigmas.append(np.sqrt(np.diag(cov_enu(sol.pos_cov_e, sol.pos_e))))
+    return np.array(errors), np.array(sigmas), cpu, sum(s.mode == "dgps" for s in sols)
 
 
 def walk() -> dict[str, Any]:

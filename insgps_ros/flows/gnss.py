@@ -144,7 +144,7 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         raise DataError("DGPS needs master (base) observations")
     if master_pos_e is not None and master is None:
         raise DataError("a master position was given without master observations")
-    settings = settings.for_receiver(receiver_type(remote))
+    settings = settings.for_receiver(receiver_type(remote), None if master is None else receiver_type(master))
     navs = [nav] if isinstance(nav, Path) else list(nav)
     nav_names = ", ".join(map(str, navs))
     broadcast = load_broadcast(navs, settings.solver.klobuchar_default)

@@ -44,7 +44,7 @@ def process_gnss_only(settings: GnssSettings, remote: Path, navs: Sequence[Path]
     k = settings.kinematic
     if k is None:
         raise DataError("config/gnss.yaml: the kinematic_* keys of the GNSS-only filter are missing")
-    settings = settings.for_receiver(receiver_type(remote))
+    settings = settings.for_receiver(receiver_type(remote), None if master is None else receiver_type(master))
     broadcast = load_broadcast(list(navs), settings.solver.klobuchar_default)
     store = EphemerisStore(settings.ephemeris, broadcast.ephemerides)
     systems = tuple(s.system for s in settings.solver.systems())

@@ -66,6 +66,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("apply_troposphere", bool, "", "troposphere model in SPP"),
     ParamSpec("troposphere_mapping", str, "", "mapping function", choices=("niell", "cosecant")),
     ParamSpec("dd_apply_troposphere", bool, "", "model the DD tropospheric difference"),
+    ParamSpec("dd_cn0_weighting", bool, "", "C/N0 weighting (receiver profiles) in the double differences"),
     _f("pressure_sea_level_hpa", "hPa", "sea-level pressure", 800.0, 1100.0),
     _f("temperature_sea_level_degc", "degC", "sea-level temperature", -60.0, 60.0),
     _f("relative_humidity", "", "relative humidity (0..1)", 0.0, 1.0),
@@ -84,7 +85,7 @@ SPECS: tuple[ParamSpec, ...] = (
         _f(f"cn0_sigma_m_{kind}", "m", f"{kind}: pseudorange sigma at the reference C/N0 (0: no C/N0 term)",
            0.0, 100.0),
         _f(f"cn0_reference_dbhz_{kind}", "dB-Hz", f"{kind}: reference C/N0 of the C/N0 term", 10.0, 70.0))),
-    ParamSpec("robust_estimator", str, "", "SPP outlier handling", choices=("fde", "m_estimator")),
+    ParamSpec("robust_estimator", str, "", "SPP and DGPS outlier handling", choices=("fde", "m_estimator")),
     _f("robust_tukey_c", "", "Tukey biweight constant (normalised residual)", 1.0, 20.0),
     ParamSpec("robust_subsets", int, "", "MSAC start: most subsets tried per epoch", 1, 100000),
     _f("robust_negative_truncation", "", "MSAC: negative residuals truncated at this x c", 1.0, 1e6),
@@ -120,14 +121,24 @@ class GnssSettings:
     hatch: HatchConfig | None = None         # carrier smoothing, None: off
     tdcp: TdcpConfig | None = None           # TDCP velocity in DGPS, None: off
     kinematic: KinematicConfig | None = None  # GNSS-only filter of insgps process (no --imu)
+    dd_cn0_weighting: bool = False           # the C/N0 profiles also weight the double differences
 
-    def for_receiver(self, kind: str) -> GnssSettings:
-        """These settings with the C/N0 weighting of receiver type ``kind`` (the configured type
-        unless that is "auto")."""
+    def for_receiver(self, kind: str, master_kind: str | None = None) -> GnssSettings:
+        """These settings with the C/N0 weighting of receiver type ``kind`` for the remote (SPP and
+        its side of the double differences) and ``master_kind`` for the master (default: the
+        remote's type), the configured type for both unless that is "auto"."""
         chosen = kind if self.receiver_type == "auto" else self.receiver_type
+        master = (master_kind or kind) if self.receiver_type == "auto" else self.receiver_type
         sigma, reference = self.cn0_profiles[chosen]
+        m_sigma, m_reference = self.cn0_profiles[master]
         solver = dataclasses.replace(self.solver, cn0_sigma_m=sigma, cn0_reference_dbhz=reference)
-        return dataclasses.replace(self, solver=solver, profile=chosen)
+        if not self.dd_cn0_weighting:
+            sigma_dd = m_sigma_dd = 0.0
+        else:
+            sigma_dd, m_sigma_dd = sigma, m_sigma
+        dd = dataclasses.replace(self.dd, cn0_sigma_remote_m=sigma_dd, cn0_reference_remote_dbhz=reference,
+                                 cn0_sigma_master_m=m_sigma_dd, cn0_reference_master_dbhz=m_reference)
+        return dataclasses.replace(self, solver=solver, dd=dd, profile=chosen)
 
 
 _SYSTEM_LETTERS = {"G": GnssSystem.GPS, "E": GnssSystem.GALILEO, "C": GnssSystem.BEIDOU,
@@ -217,7 +228,7 @@ def build(p: Params) -> GnssSettings:
         p.number("kinematic_clock_bias_psd_m2ps"), p.number("kinematic_clock_drift_psd_m2ps3"),
         p.number("kinematic_initial_velocity_sigma_mps"), p.number("kinematic_max_gap_s"))
     settings = GnssSettings(solver, dd, policy, p.text("receiver_type"), profiles, hatch=hatch, tdcp=tdcp,
-                            kinematic=kinematic)
+                            kinematic=kinematic, dd_cn0_weighting=p.flag("dd_cn0_weighting"))
     # a fixed type applies now; "auto" keeps the generic profile until a file names its receiver
     return settings.for_receiver("generic")
 

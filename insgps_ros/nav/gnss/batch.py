@@ -457,6 +457,21 @@ def elevation_sigmas(elevation_rad: FloatArray, floor: float, elevation_term: fl
     return np.hypot(floor, elevation_term / sin_el)
 
 
+def pseudorange_noise_variances(el: FloatArray, cn0_dbhz: FloatArray, floor_m: float, elevation_m: float,
+                                cn0_sigma_m: float, cn0_reference_dbhz: float) -> FloatArray:
+    """Variances (m^2) of one receiver's own pseudorange errors (noise and multipath) of n signals:
+    a^2 + (b / sin el)^2 from the elevation, plus, with C/N0 weighting, c^2 10^((C0 - C/N0) / 10):
+    the thermal noise of a delay-lock loop grows as 1 / (C/N0) in linear units (Kaplan &
+    Hegarty 2017, eq. 8.27; the sigma-epsilon model of Hartinger & Brunner 1999), and reflected or
+    diffracted signals arrive weakened. c is the receiver type's sigma at C0 (config/gnss.yaml);
+    a signal without C/N0 gets c^2. SPP and the double differences (each receiver) share it."""
+    var = elevation_sigmas(el, floor_m, elevation_m) ** 2
+    if cn0_sigma_m > 0.0:
+        cn0 = np.where(np.isfinite(cn0_dbhz), cn0_dbhz, cn0_reference_dbhz)
+        var = var + cn0_sigma_m ** 2 * 10.0 ** ((cn0_reference_dbhz - cn0) / 10.0)
+    return np.asarray(var, dtype=np.float64)
+
+
 # --- observation models --------------------------------------------------------------------------
 
 def _rotation_rate_terms(sat_pos_tx_e: FloatArray, transit_s: FloatArray) -> FloatArray:

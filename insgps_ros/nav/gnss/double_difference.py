@@ -75,6 +75,12 @@ class DdConfig:
     atmosphere: StandardAtmosphere
     signal: str = "1C"
     constellations: tuple[SystemSignal, ...] = ()   # empty: GPS with ``signal``
+    # C/N0 weighting of each receiver's undifferenced pseudorange (receiver type's profile, the
+    # SPP's model: batch.pseudorange_noise_variances); sigma 0: elevation weights alone
+    cn0_sigma_remote_m: float = 0.0
+    cn0_reference_remote_dbhz: float = 45.0
+    cn0_sigma_master_m: float = 0.0
+    cn0_reference_master_dbhz: float = 45.0
 
     def systems(self) -> tuple[SystemSignal, ...]:
         return self.constellations or (SystemSignal(GnssSystem.GPS, self.signal),)
@@ -426,6 +432,17 @@ class DoubleDifferenceEpoch:
         n = len(rows)
         return sd[:n] - sd[n:], d_pos[:n] - d_pos[n:], d_vel[:n] - d_vel[n:]
 
+    def with_pseudorange_variances(self, sd_variances: dict[str, float]) -> DoubleDifferenceEpoch:
+        """The same epoch with new single-difference pseudorange variances (same satellites and
+        references; e.g. an M-estimator's reweighting): the DD covariance rebuilt from them."""
+        pr = self.pseudorange
+        new = build_dd_set("pseudorange", pr.refs, pr.sd_values, {p: sd_variances[p] for p in pr.sd_values})
+        out = DoubleDifferenceEpoch(self.gps_ns, self.master_gps_ns, new.ref_prn, new, self.range_rate,
+                                    self.remote, self.master, self.master_pos_e, self.master_vel_e,
+                                    self.config, dict(self.excluded))
+        out._master_range_m, out._master_rate_mps = self._master_range_m, self._master_rate_mps
+        return out
+
     def without(self, prn: str, reason: str,
                 selector_refs: dict[str, str] | None = None) -> DoubleDifferenceEpoch:
         """The same epoch with one satellite removed (a new reference for its system if it was
@@ -552,11 +569,20 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     pr_var: dict[str, float] = {}
     rr_sd: dict[str, float] = {}
     rr_var: dict[str, float] = {}
-    pr_sigma2, rr_sigma2 = (
-        batch.elevation_sigmas(remote_view.elevation_rad, floor, term) ** 2
-        + batch.elevation_sigmas(master_view.elevation_rad, floor, term) ** 2
-        for floor, term in ((config.pseudorange_sigma_floor_m, config.pseudorange_sigma_elevation_m),
-                            (config.range_rate_sigma_floor_mps, config.range_rate_sigma_elevation_mps)))
+    # single-difference variances: each receiver's own noise (elevation, and C/N0 with its profile)
+    pr_sigma2 = (
+        batch.pseudorange_noise_variances(
+            remote_view.elevation_rad, np.array([rem[k].cn0_dbhz for k in keys], dtype=np.float64),
+            config.pseudorange_sigma_floor_m, config.pseudorange_sigma_elevation_m,
+            config.cn0_sigma_remote_m, config.cn0_reference_remote_dbhz)
+        + batch.pseudorange_noise_variances(
+            master_view.elevation_rad, np.array([mas[k].cn0_dbhz for k in keys], dtype=np.float64),
+            config.pseudorange_sigma_floor_m, config.pseudorange_sigma_elevation_m,
+            config.cn0_sigma_master_m, config.cn0_reference_master_dbhz))
+    rr_sigma2 = (batch.elevation_sigmas(remote_view.elevation_rad, config.range_rate_sigma_floor_mps,
+                                        config.range_rate_sigma_elevation_mps) ** 2
+                 + batch.elevation_sigmas(master_view.elevation_rad, config.range_rate_sigma_floor_mps,
+                                          config.range_rate_sigma_elevation_mps) ** 2)
     for i, key in enumerate(keys):
         r_obs, m_obs = rem[key], mas[key]
         pr_sd[key] = r_obs.pseudorange_m - m_obs.pseudorange_m

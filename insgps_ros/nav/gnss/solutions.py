@@ -37,7 +37,7 @@ from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gnss import batch, observables, signals
 from insgps_ros.nav.gnss.chi_square import chi2_isf
-from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch
+from insgps_ros.nav.gnss.double_difference import DoubleDifferenceEpoch, system_of
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore, for_signal
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, StandardAtmosphere, day_of_year
 from insgps_ros.nav.gnss.types import (
@@ -194,19 +194,7 @@ def _with_fde(solve: Callable[[frozenset[str]], tuple[_S, float, int]], candidat
     return sol, report
 
 
-def pseudorange_noise_variances(el: FloatArray, cn0_dbhz: FloatArray, floor_m: float, elevation_m: float,
-                                cn0_sigma_m: float, cn0_reference_dbhz: float) -> FloatArray:
-    """Variances (m^2) of the receiver's own pseudorange errors (noise and multipath) of n signals:
-    a^2 + (b / sin el)^2 from the elevation, plus, with C/N0 weighting, c^2 10^((C0 - C/N0) / 10):
-    the thermal noise of a delay-lock loop grows as 1 / (C/N0) in linear units (Kaplan &
-    Hegarty 2017, eq. 8.27; the sigma-epsilon model of Hartinger & Brunner 1999), and reflected or
-    diffracted signals arrive weakened. c is the receiver type's sigma at C0 (config/gnss.yaml);
-    a signal without C/N0 gets c^2."""
-    var = batch.elevation_sigmas(el, floor_m, elevation_m) ** 2
-    if cn0_sigma_m > 0.0:
-        cn0 = np.where(np.isfinite(cn0_dbhz), cn0_dbhz, cn0_reference_dbhz)
-        var = var + cn0_sigma_m ** 2 * 10.0 ** ((cn0_reference_dbhz - cn0) / 10.0)
-    return np.asarray(var, dtype=np.float64)
+pseudorange_noise_variances = batch.pseudorange_noise_variances   # shared with the double differences
 
 
 def robust_weights(normalised: FloatArray, kind: str, constant: float) -> FloatArray:
@@ -518,11 +506,9 @@ def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config
             initial_excluded = _m_estimator_exclusions(epoch, data, config, iono, first)
     sol, report = _with_fde(solve, sorted(data.sats.keys), config.false_alarm_probability,
                             config.max_exclusions, initial_excluded)
-    if report.tested and not report.passed:
-        # no consistent subset found: the residuals say the errors are larger than the model's;
-        # the a-posteriori variance factor scales the covariance (honest sigmas, epoch kept)
-        sol.variance_factor = max(1.0, report.statistic / report.dof)
-        sol.cov_e = sol.cov_e * sol.variance_factor
+    # no consistent subset found: honest sigmas, epoch kept
+    sol.variance_factor = _failed_test_variance_factor(report)
+    sol.cov_e = sol.cov_e * sol.variance_factor
     sol.fde = report
     sol.skipped = skipped
     if with_velocity:
@@ -535,6 +521,36 @@ def single_point_position(epoch: ObservationEpoch, store: EphemerisStore, config
 
 def _m_estimator_exclusions(epoch: ObservationEpoch, data: _SppInput, config: SolverConfig,
                             iono: KlobucharCoefficients, start: SppSolution) -> frozenset[str]:
+    """SPP's satellites without weight in the robust estimator (:func:`_robust_exclusions`), from
+    the least-squares solution ``start``."""
+    keys = data.sats.keys
+    index = {k: i for i, k in enumerate(keys)}
+    r0 = np.array([start.residuals_m[k] for k in start.prns])
+    begin = _subset_start(start.design, r0, start.base_weights, config, epoch.gps_ns)
+    if begin is None:
+        return frozenset()
+    state = start.state.copy()
+    state[start.design_columns] += begin
+    rows = np.array([index[k] for k in start.prns], dtype=np.intp)
+    u = np.zeros(len(keys))
+    u[rows] = (r0 - start.design @ begin) * np.sqrt(start.base_weights)
+
+    def resolve(robust_w: FloatArray) -> FloatArray | None:
+        nonlocal state
+        try:
+            sol = _spp_once(epoch, data, frozenset(), config, iono, state[:3], robust_w, state[3:])
+        except NavError:
+            return None
+        state = sol.state
+        # every satellite's residual at the new solution, those without weight included
+        return _spp_residuals(data, sol, config, iono, epoch.gps_ns)
+
+    return _robust_exclusions(keys, u, rows, start.design.shape[1], config, resolve)
+
+
+def _robust_exclusions(keys: Sequence[str], u: FloatArray, rows: npt.NDArray[np.intp], n_unknowns: int,
+                       config: SolverConfig,
+                       resolve: Callable[[FloatArray], FloatArray | None]) -> frozenset[str]:
     """Satellites a robust estimator gives no weight (MM-estimation: a high-breakdown start, then a
     redescending M-estimator; Maronna et al. 2006, Robust Statistics, 5.5).
 
@@ -549,21 +565,14 @@ def _m_estimator_exclusions(epoch: ObservationEpoch, data: _SppInput, config: So
     times a scale s = max(1, 1.4826 MAD): the scale may grow when every residual is large (a
     receiver noisier than its config) but never shrinks below the error model. At least one
     satellite more than the unknowns keeps its weight (the chi-square test needs redundancy), the
-    least suspicious ones first."""
-    keys = data.sats.keys
-    index = {k: i for i, k in enumerate(keys)}
-    n_unknowns = start.design.shape[1]
-    begin = _subset_start(start, config, epoch.gps_ns)
-    if begin is None:
-        return frozenset()
-    state = start.state.copy()
-    state[start.design_columns] += begin
-    rows = np.array([index[k] for k in start.prns], dtype=np.intp)
-    u = np.zeros(len(keys))
-    u[rows] = (np.array([start.residuals_m[k] for k in start.prns]) - start.design @ begin) * np.sqrt(
-        start.base_weights)
+    least suspicious ones first.
+
+    Shared by SPP and DGPS. ``u``: normalised residuals of every satellite (``keys`` order) after
+    the MSAC start, ``rows`` the satellites they are defined for; ``resolve(robust_w)`` solves
+    with the weights times ``robust_w`` and returns every satellite's normalised residual at the
+    new solution (nan where undefined), None when the solution fails (then nothing is excluded).
+    """
     robust_w = np.ones(len(keys))
-    sol = start
     for _ in range(config.robust_max_iterations):
         scale = max(1.0, 1.4826 * float(np.median(np.abs(u[rows]))))
         new_w = robust_weights(u / scale, "tukey", config.robust_tukey_c)
@@ -572,15 +581,11 @@ def _m_estimator_exclusions(epoch: ObservationEpoch, data: _SppInput, config: So
             new_w[order] = np.maximum(new_w[order], 1e-3)
         change = float(np.max(np.abs(new_w - robust_w)))
         robust_w = new_w
-        try:
-            sol = _spp_once(epoch, data, frozenset(), config, iono, state[:3], robust_w, state[3:])
-        except NavError:
+        full = resolve(robust_w)
+        if full is None:
             return frozenset()
-        state = sol.state
         if change < 1e-3:
             break
-        # every satellite's residual at the new solution, those without weight included
-        full = _spp_residuals(data, sol, config, iono, epoch.gps_ns)
         rows = np.flatnonzero(np.isfinite(full))
         u = np.where(np.isfinite(full), full, 0.0)
     return frozenset(k for k, wk in zip(keys, robust_w.tolist(), strict=True) if wk <= 0.0)
@@ -611,10 +616,13 @@ def _spp_residuals(data: _SppInput, sol: SppSolution, config: SolverConfig,
     return np.asarray(u, dtype=np.float64)
 
 
-def _subset_start(sol: SppSolution, config: SolverConfig, gps_ns: int) -> FloatArray | None:
-    """MSAC over minimal subsets of the linearised model at ``sol``: the state correction (over
-    ``sol.design_columns``) of the subset with the smallest sum of min(u^2, c^2) over all
-    satellites (u normalised residuals, c = ``robust_tukey_c``). Every subset when there are at
+def _subset_start(h: FloatArray, r0: FloatArray, base_weights: FloatArray, config: SolverConfig,
+                  gps_ns: int) -> FloatArray | None:
+    """MSAC over minimal subsets of a linearised model (design ``h``, residuals ``r0`` at the
+    linearisation point, weights without robust factors): the state correction of the subset with
+    the smallest sum of min(u^2, c^2) over all satellites (u normalised residuals, c =
+    ``robust_tukey_c``). SPP (undifferenced, one clock per system) and DGPS (single differences,
+    one clock difference per system) share it. Every subset when there are at
     most ``robust_subsets`` of them, else that many drawn at random (seeded by the epoch time, so
     a run is reproducible): with 30 % of the satellites reflected and 6 unknowns, 200 draws miss a
     clean subset with probability 1e-11. None without redundancy.
@@ -626,12 +634,10 @@ def _subset_start(sol: SppSolution, config: SolverConfig, gps_ns: int) -> FloatA
     with a symmetric cost, a run of epochs with two reflections among 8 satellites kept a
     consistent wrong solution 30 m off; with the asymmetric cost the 95 % horizontal error of the
     run is 1.2 m."""
-    h = sol.design
     n, m = h.shape
     if n <= m:
         return None
-    r0 = np.array([sol.residuals_m[k] for k in sol.prns])
-    sw = np.sqrt(sol.base_weights)
+    sw = np.sqrt(base_weights)
     hw, rw = h * sw[:, None], r0 * sw
     if math.comb(n, m) <= config.robust_subsets:
         subsets = np.array(list(itertools.combinations(range(n), m)), dtype=np.intp)
@@ -785,6 +791,7 @@ class DgpsSolution:
     iterations: int
     dd: DoubleDifferenceEpoch
     fde: FdeReport = field(default_factory=FdeReport)
+    variance_factor: float = 1.0          # covariance scaled by it when the test failed
 
 
 def _dgps_once(dd: DoubleDifferenceEpoch, initial_e: FloatArray, config: SolverConfig) -> DgpsSolution:
@@ -824,21 +831,106 @@ def _dgps_once(dd: DoubleDifferenceEpoch, initial_e: FloatArray, config: SolverC
 
 def dgps_position(dd: DoubleDifferenceEpoch, initial_pos_e: FloatArray, config: SolverConfig,
                   preferred_ref: dict[str, str] | None = None) -> DgpsSolution:
-    """Remote position from the DD pseudoranges by GLS with FDE (eqs. 4.6, 4.9, 5.18).
+    """Remote position from the DD pseudoranges by GLS with FDE (eqs. 4.6, 4.9, 5.18), and with
+    ``config.robust`` "m_estimator" the robust estimator of SPP first where the least-squares
+    residuals fail the global test (:func:`_dgps_robust_exclusions`). When no consistent set is
+    found the covariance is scaled by the a-posteriori variance factor (the epoch is kept).
 
-    ``preferred_ref``: the reference per system to fall back on when FDE excludes one."""
+    ``preferred_ref``: the reference per system to fall back on when one is excluded."""
     sats = dd.pseudorange.satellites
+    solved: dict[frozenset[str], DgpsSolution] = {}
+    robust_out: frozenset[str] = frozenset()
 
     def solve(excluded: frozenset[str]) -> tuple[DgpsSolution, float, int]:
+        if excluded in solved:        # the all-satellite solution is asked for twice
+            sol = solved[excluded]
+            return sol, sol.test_statistic, sol.dof
         sub = dd
         for prn in sorted(excluded):
-            sub = sub.without(prn, "FDE", preferred_ref)
+            sub = sub.without(prn, "robust" if prn in robust_out else "FDE", preferred_ref)
         sol = _dgps_once(sub, initial_pos_e, config)
+        if not excluded:
+            solved[excluded] = sol
         return sol, sol.test_statistic, sol.dof
 
-    sol, report = _with_fde(solve, sorted(sats), config.false_alarm_probability, config.max_exclusions)
+    if config.robust == "m_estimator":
+        # as in SPP: only where least squares fails the global test
+        first, stat, dof = solve(frozenset())
+        if dof >= 1 and stat > chi2_threshold(config.false_alarm_probability, dof):
+            robust_out = _dgps_robust_exclusions(dd, first, config, preferred_ref)
+    sol, report = _with_fde(solve, sorted(sats), config.false_alarm_probability, config.max_exclusions,
+                            robust_out)
+    sol.variance_factor = _failed_test_variance_factor(report)
+    sol.cov_e = sol.cov_e * sol.variance_factor
     sol.fde = report
     return sol
+
+
+def _failed_test_variance_factor(report: FdeReport) -> float:
+    """1, or where the chi-square test failed after every exclusion the a-posteriori variance
+    factor (statistic / dof, at least 1): the residuals say the errors are larger than the model's,
+    the covariance is scaled so the sigmas stay honest while the epoch is kept."""
+    if report.tested and not report.passed:
+        return max(1.0, report.statistic / report.dof)
+    return 1.0
+
+
+def _dgps_robust_exclusions(dd: DoubleDifferenceEpoch, start: DgpsSolution, config: SolverConfig,
+                            preferred_ref: dict[str, str] | None) -> frozenset[str]:
+    """DGPS satellites without weight in the robust estimator of SPP (:func:`_robust_exclusions`).
+
+    The DD model with its full covariance D diag(s^2) D^T is the single-difference model with one
+    receiver clock difference per system as unknowns and independent single differences (the
+    same GLS estimate): the robust estimator works on the single differences, where every
+    satellite has its own residual and sigma, as in SPP (design [d SD / d r_r, clock columns]).
+    IRLS weights scale the single-difference variances (s^2 / w); a weight of 0 removes the
+    satellite (a new reference when it was one); every solution is the DD GLS of
+    :func:`_dgps_once`. A reflection at the remote lengthens the remote path: its single
+    difference error is positive, as SPP's is (the asymmetric MSAC cost holds)."""
+    pr = dd.pseudorange
+    sats = list(pr.satellites)
+    letters = list(dict.fromkeys(system_of(p) for p in sats))
+    system_index = np.array([letters.index(system_of(p)) for p in sats], dtype=np.intp)
+    observed = np.array([pr.sd_values[p] for p in sats])
+    base_w = 1.0 / np.array([pr.sd_variances[p] for p in sats])
+    clock_part = (system_index[:, None] == np.arange(len(letters))[None, :]).astype(np.float64)
+
+    def residuals(pos_e: FloatArray, robust_w: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Single-difference residuals at ``pos_e`` less each system's clock difference (its
+        weighted mean: the least-squares clock at that position), and d SD / d r_r."""
+        predicted, grad = dd.predict_single_differences(pos_e, sats)
+        r = observed - predicted
+        clocks = np.zeros(len(letters))
+        for j in range(len(letters)):
+            mine = system_index == j
+            wj = base_w[mine] * robust_w[mine]
+            clocks[j] = float(wj @ r[mine] / wj.sum()) if wj.sum() > 0.0 else float(np.median(r[mine]))
+        return r - clocks[system_index], grad
+
+    r0, grad = residuals(start.pos_e, np.ones(len(sats)))
+    h = np.hstack([grad, clock_part])
+    begin = _subset_start(h, r0, base_w, config, dd.gps_ns)
+    if begin is None:
+        return frozenset()
+    pos = start.pos_e + begin[:3]
+    u = (r0 - h @ begin) * np.sqrt(base_w)
+
+    def resolve(robust_w: FloatArray) -> FloatArray | None:
+        nonlocal pos
+        try:
+            sub = dd
+            for p, wk in zip(sats, robust_w.tolist(), strict=True):
+                if wk <= 0.0:
+                    sub = sub.without(p, "robust", preferred_ref)
+            weights = dict(zip(sats, robust_w.tolist(), strict=True))
+            sub = sub.with_pseudorange_variances(
+                {p: pr.sd_variances[p] / wk for p, wk in weights.items() if wk > 0.0})
+            pos = _dgps_once(sub, pos, config).pos_e
+        except NavError:
+            return None
+        return np.asarray(residuals(pos, robust_w)[0] * np.sqrt(base_w), dtype=np.float64)
+
+    return _robust_exclusions(sats, u, np.arange(len(sats)), h.shape[1], config, resolve)
 
 
 @dataclass

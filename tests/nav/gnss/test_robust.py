@@ -105,3 +105,97 @@ def test_failed_test_inflates_the_covariance() -> None:
     assert sol.fde.tested and not sol.fde.passed
     assert sol.variance_factor == pytest.approx(sol.fde.statistic / sol.fde.dof)
     assert sol.variance_factor > 1.0
+
+
+# --- DGPS: the same estimator and weighting on the double differences -------------------------
+
+def _dgps_errors(res, store, iono, solver, dd):  # type: ignore[no-untyped-def]
+    from insgps_ros.nav.gnss.pipeline import dgps_solutions
+
+    truth = dict(zip(res.truth.gps_ns, res.truth.remote_pos_e, strict=True))
+    sols = list(dgps_solutions(res.remote, res.master, helpers.MASTER_POS_E, store, solver, dd, iono))
+    assert all(s.mode == "dgps" for s in sols)
+    errors = np.array([helpers.enu(truth[s.gps_ns], s.pos_e - truth[s.gps_ns]) for s in sols])
+    sds = np.array([np.sqrt(np.diag(cov_enu(s.pos_cov_e, s.pos_e))) for s in sols])
+    return errors, np.mean(np.abs(errors) <= 2.0 * sds, axis=0), sols
+
+
+def test_dgps_m_estimator_beats_fde_alone_on_reflections(urban_run) -> None:  # type: ignore[no-untyped-def]
+    res, store, iono = urban_run
+    s = helpers.settings(systems="G").for_receiver("ublox")
+    fde_err, _, _ = _dgps_errors(res, store, iono, dataclasses.replace(s.solver, robust="fde"), s.dd)
+    rob_err, rob_inside, sols = _dgps_errors(res, store, iono,
+                                             dataclasses.replace(s.solver, robust="m_estimator"), s.dd)
+    assert len(rob_err) == len(res.remote)                           # every epoch solved by DGPS
+    h95_fde = np.percentile(np.hypot(fde_err[:, 0], fde_err[:, 1]), 95)
+    h95_rob = np.percentile(np.hypot(rob_err[:, 0], rob_err[:, 1]), 95)
+    assert h95_fde > 10.0, h95_fde                                    # the reflections do hurt
+    assert h95_rob < 3.0, h95_rob
+    assert np.all(rob_inside >= 0.9), rob_inside
+    # what the estimator removed are mostly the reflected satellites
+    removed = [(k, s.gps_ns) for s in sols for k, why in s.dgps.fde.excluded.items()
+               if why.startswith("robust")]
+    assert removed
+    nlos = {t: set(d) for t, d in zip(res.truth.gps_ns, res.truth.remote_nlos_m, strict=True)}
+    hits = sum(int(k[1:]) in nlos[t] for k, t in removed)
+    assert hits / len(removed) >= 0.8, (hits, len(removed))
+
+
+def test_dgps_m_estimator_changes_nothing_without_outliers() -> None:
+    from insgps_ros.nav.gnss.double_difference import EpochPair, form_double_differences
+    from insgps_ros.nav.gnss.solutions import dgps_position
+
+    cfg = helpers.white_noise_simulation()
+    res, store, _ = helpers.run_sim(cfg, 5)
+    s = helpers.settings(systems="G")
+    for rem, mas, truth in zip(res.remote, res.master, res.truth.remote_pos_e, strict=True):
+        dde = form_double_differences(EpochPair(rem, mas), store, helpers.MASTER_POS_E, truth, s.dd)
+        a = dgps_position(dde, truth, dataclasses.replace(s.solver, robust="fde"))
+        b = dgps_position(dde, truth, dataclasses.replace(s.solver, robust="m_estimator"))
+        assert not b.fde.excluded and b.variance_factor == 1.0
+        assert np.allclose(a.pos_e, b.pos_e, atol=1e-6)
+
+
+def test_dgps_failed_test_inflates_the_covariance() -> None:
+    from insgps_ros.nav.gnss.double_difference import EpochPair, form_double_differences
+    from insgps_ros.nav.gnss.solutions import dgps_position
+
+    cfg = helpers.white_noise_simulation(code_sigma_floor_m=5.0, code_sigma_elevation_m=5.0)
+    res, store, _ = helpers.run_sim(cfg, 3)
+    s = helpers.settings(systems="G", max_exclusions=0)
+    dde = form_double_differences(EpochPair(res.remote[0], res.master[0]), store, helpers.MASTER_POS_E,
+                                  res.truth.remote_pos_e[0], s.dd)
+    sol = dgps_position(dde, res.truth.remote_pos_e[0], dataclasses.replace(s.solver, robust="fde"))
+    assert sol.fde.tested and not sol.fde.passed
+    assert sol.variance_factor == pytest.approx(sol.fde.statistic / sol.fde.dof) and sol.variance_factor > 1.0
+    plain = solutions._dgps_once(dde, res.truth.remote_pos_e[0], s.solver)
+    assert sol.cov_e == pytest.approx(plain.cov_e * sol.variance_factor)
+
+
+def test_dd_cn0_weighting_uses_each_receivers_profile() -> None:
+    """With ``dd_cn0_weighting`` each receiver's single-difference variance gets the C/N0 term of
+    its own receiver type (the SPP model); without it the elevation model alone (as shipped)."""
+    from insgps_ros.nav.gnss import batch
+    from insgps_ros.nav.gnss.double_difference import EpochPair, form_double_differences
+
+    res, store, _ = helpers.run_sim(helpers.white_noise_simulation(), 1)
+    rem, mas = res.remote[0], res.master[0]
+    shipped = helpers.settings(systems="G")
+    assert shipped.for_receiver("ublox", "septentrio").dd.cn0_sigma_remote_m == 0.0
+    s = dataclasses.replace(shipped, dd_cn0_weighting=True).for_receiver("ublox", "septentrio")
+    assert s.dd.cn0_sigma_remote_m == 0.5 and s.dd.cn0_sigma_master_m == 0.25
+    same = dataclasses.replace(shipped, dd_cn0_weighting=True).for_receiver("ublox")
+    assert same.dd.cn0_sigma_master_m == 0.5                        # master type unknown: the remote's
+    for dd_cfg, weighted in ((shipped.for_receiver("ublox", "septentrio").dd, False), (s.dd, True)):
+        dde = form_double_differences(EpochPair(rem, mas), store, helpers.MASTER_POS_E,
+                                      res.truth.remote_pos_e[0], dd_cfg)
+        keys = list(dde.remote.transmissions.keys)
+        cn0_r = {f"G{o.prn:02d}": o.cn0_dbhz for o in rem.observations}
+        cn0_m = {f"G{o.prn:02d}": o.cn0_dbhz for o in mas.observations}
+        expected = (batch.pseudorange_noise_variances(
+            dde.remote.elevation_rad, np.array([cn0_r[k] for k in keys]), dd_cfg.pseudorange_sigma_floor_m,
+            dd_cfg.pseudorange_sigma_elevation_m, 0.5 if weighted else 0.0, 45.0)
+            + batch.pseudorange_noise_variances(
+            dde.master.elevation_rad, np.array([cn0_m[k] for k in keys]), dd_cfg.pseudorange_sigma_floor_m,
+            dd_cfg.pseudorange_sigma_elevation_m, 0.25 if weighted else 0.0, 45.0))
+        assert [dde.pseudorange.sd_variances[k] for k in keys] == pytest.approx(expected.tolist())
