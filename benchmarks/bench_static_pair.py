@@ -162,7 +162,7 @@ def run() -> dict[str, Any]:
     nav = read_nav_file(DATA / "base.nav")
     assert nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None
     iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
-    store = EphemerisStore(settings.ephemeris, nav.all_ephemerides)
+    store = EphemerisStore(settings.ephemeris, nav.all_ephemerides + nav.galileo_fnav)   # as insgps gnss
     base, rover = _reference("base_position.txt"), _reference("rover_position.txt")
     figures: dict[str, Any] = {"baseline_reference_m": round(float(np.linalg.norm(rover - base)), 4)}
     header = read_obs_header(DATA / "base.obs").approx_position_e_m

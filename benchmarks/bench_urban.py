@@ -203,7 +203,7 @@ def static_rover() -> dict[str, Any]:
     nav = read_nav_file(DATA / "base.nav")
     assert nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None
     iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
-    store = EphemerisStore(settings.ephemeris, nav.all_ephemerides)
+    store = EphemerisStore(settings.ephemeris, nav.all_ephemerides + nav.galileo_fnav)   # as insgps gnss
     epochs = list(read_obs(DATA / "rover.obs", systems=[s.system for s in settings.solver.systems()]))
     truth = _reference("rover_position.txt")
     out: dict[str, Any] = {}

@@ -64,7 +64,7 @@ def load_broadcast(paths: Path | Sequence[Path], default_iono: KlobucharCoeffici
     for path in [paths] if isinstance(paths, Path) else list(paths):
         if gnss_files.sniff_format(path) == "rinex_nav":
             nav = read_nav_file(path)
-            ephemerides += nav.all_ephemerides
+            ephemerides += nav.all_ephemerides + nav.galileo_fnav   # F/NAV: where I/NAV is absent
             if iono is None and nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None:
                 iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
                 source = str(path)

@@ -132,7 +132,8 @@ def load_ephemerides(path: str | Path, what: str = "ephemerides") -> list[Epheme
     path = Path(path)
     fmt = sniff_format(path)
     if fmt == "rinex_nav":
-        return read_nav_file(path).all_ephemerides
+        nav = read_nav_file(path)
+        return [*nav.all_ephemerides, *nav.galileo_fnav]   # F/NAV: where I/NAV is absent
     if fmt in ("ubx", "rtcm3"):
         ephemerides: list[Ephemeris] = _receiver_logs(path, fmt).gps_ephemerides(path)
         return ephemerides

@@ -240,7 +240,8 @@ def load_gnss(
     for path in navs:
         if gnss_files.sniff_format(path) == "rinex_nav":
             nav_file = read_nav_file(path)
-            ephemerides += nav_file.all_ephemerides     # every system: DDs of every system configured
+            # every system: DDs of every system configured; Galileo F/NAV where I/NAV is absent
+            ephemerides += nav_file.all_ephemerides + nav_file.galileo_fnav
             if iono is None and nav_file.klobuchar_alpha is not None and nav_file.klobuchar_beta is not None:
                 iono = KlobucharCoefficients(nav_file.klobuchar_alpha, nav_file.klobuchar_beta)
         else:

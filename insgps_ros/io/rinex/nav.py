@@ -57,6 +57,7 @@ from insgps_ros.io.rinex.cursor import LineCursor
 from insgps_ros.io.rinex.header import RinexHeader, parse_header
 from insgps_ros.io.rinex.source import Source, open_rinex_text, source_name
 from insgps_ros.io.rinex.stats import ReadStats
+from insgps_ros.nav.gnss.ephemeris import E1_E5A_RATIO_SQ
 from insgps_ros.nav.gnss.types import (
     BDT_MINUS_GPS_WEEKS,
     Ephemeris,
@@ -77,8 +78,9 @@ _GLONASS_CHANNELS = range(-7, 7)       # ICD GLONASS 2008 3.3.1.1 (k = -7..+6)
 _KM = 1.0e3
 _GAL_INAV_SOURCES = 0b1000000101       # data source bits 0 (I/NAV E1-B), 2 (I/NAV E5b), 9 (BGDs E1,E5b)
 _GAL_E1B_HEALTH_BITS = 0b111           # E1-B data validity and signal health (RINEX 3.04 A8); E5a: bits 3-5
-# E5a single-frequency users: dt(E5a) = dt(E1,E5a) - (f_E1 / f_E5a)^2 BGD(E1,E5a) (OS SIS ICD 5.1.5)
-_E1_E5A_RATIO_SQ = (1575.42 / 1176.45) ** 2
+# E5a single-frequency users: dt(E5a) = dt(E1,E5a) - (f_E1 / f_E5a)^2 BGD(E1,E5a) (OS SIS ICD 5.1.5);
+# ephemeris.for_signal turns it back into BGD(E1,E5a) for E1 users of an F/NAV set
+_E1_E5A_RATIO_SQ = E1_E5A_RATIO_SQ
 
 
 @dataclass

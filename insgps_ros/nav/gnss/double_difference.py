@@ -521,7 +521,7 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
                 counts["not at both receivers"] += 1
                 continue
             assert r_obs is not None and m_obs is not None
-            eph = store.select(prn, pair.remote.gps_ns, sysig.system)
+            eph = store.select(prn, pair.remote.gps_ns, sysig.system, sysig.signal)
             if eph is None:
                 counts["no valid ephemeris"] += 1
                 continue

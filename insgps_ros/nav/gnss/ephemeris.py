@@ -235,25 +235,45 @@ def transmission_gps_ns(eph: Ephemeris, satellite_time_ns: int) -> int:
     return satellite_time_ns - round(bias * NS_PER_S)
 
 
-_B3I_SETS: dict[int, tuple[GpsEphemeris, GpsEphemeris]] = {}
-_B3I_CACHE_SIZE = 4096
+_SIGNAL_SETS: dict[tuple[int, str], tuple[Ephemeris, Ephemeris]] = {}
+_SIGNAL_CACHE_SIZE = 4096
+# Galileo (f_E1 / f_E5a)^2 and (f_E1 / f_E5b)^2 (OS SIS ICD 2.1, 5.1.5)
+E1_E5A_RATIO_SQ = (1575.42 / 1176.45) ** 2
+E1_E5B_RATIO_SQ = (1575.42 / 1207.14) ** 2
 
 
 def for_signal(eph: Ephemeris, signal: str) -> Ephemeris:
-    """The data set as a user of ``signal`` applies it: BeiDou broadcast clocks refer to B3I
-    (BDS-SIS-ICD B3I 1.0 5.2.4.10), so a B3I user (band 6) applies no group delay where
-    ``tgd_s`` holds TGD1 for B1I; every other case is the set itself. Copies are cached, so the
-    same set gives the same object (the fast path caches rows by identity)."""
-    if not (isinstance(eph, GpsEphemeris) and eph.system is GnssSystem.BEIDOU and signal[:1] == "6"
-            and eph.tgd_s != 0.0):
+    """The data set as a user of ``signal`` applies it (``tgd_s`` is what the clock correction
+    subtracts, :func:`satellite_state`):
+
+    - BeiDou: broadcast clocks refer to B3I (BDS-SIS-ICD B3I 1.0 5.2.4.10), so a B3I user (band 6)
+      applies no group delay where ``tgd_s`` holds TGD1 for B1I;
+    - Galileo I/NAV (clock of the E1/E5b combination, ``tgd_s`` = BGD(E1,E5b) for E1): an E5b user
+      (band 7) applies (f_E1/f_E5b)^2 BGD(E1,E5b) (Galileo OS SIS ICD 2.1, 5.1.5);
+    - Galileo F/NAV (clock of the E1/E5a combination, ``tgd_s`` = (f_E1/f_E5a)^2 BGD(E1,E5a) for
+      E5a, see io/rinex/nav.py): an E1 user applies BGD(E1,E5a) itself, the E1 clock of the same
+      satellite as the I/NAV set's to the ns (tests/nav/gnss/test_galileo_fnav.py);
+
+    every other case is the set itself. Copies are cached, so the same set gives the same object
+    (the fast path caches rows by identity)."""
+    if not isinstance(eph, GpsEphemeris) or eph.tgd_s == 0.0:
         return eph
-    hit = _B3I_SETS.get(id(eph))
+    band = signal[:1]
+    if eph.system is GnssSystem.BEIDOU and band == "6":
+        tgd = 0.0
+    elif eph.system is GnssSystem.GALILEO and eph.nav_message == "F/NAV" and band != "5":
+        tgd = eph.tgd_s / E1_E5A_RATIO_SQ
+    elif eph.system is GnssSystem.GALILEO and eph.nav_message == "" and band == "7":
+        tgd = eph.tgd_s * E1_E5B_RATIO_SQ
+    else:
+        return eph
+    hit = _SIGNAL_SETS.get((id(eph), band))
     if hit is not None and hit[0] is eph:
         return hit[1]
-    if len(_B3I_SETS) >= _B3I_CACHE_SIZE:
-        _B3I_SETS.clear()
-    copy = dataclasses.replace(eph, tgd_s=0.0)
-    _B3I_SETS[id(eph)] = (eph, copy)
+    if len(_SIGNAL_SETS) >= _SIGNAL_CACHE_SIZE:
+        _SIGNAL_SETS.clear()
+    copy = dataclasses.replace(eph, tgd_s=tgd)
+    _SIGNAL_SETS[(id(eph), band)] = (eph, copy)
     return copy
 
 
@@ -264,6 +284,10 @@ class SelectionPolicy:
     use_unhealthy: bool
     fit_margin_s: float              # accepted beyond half the fit interval
     realtime: bool                   # only data sets whose transmission time is <= the epoch
+
+
+def _nav_message(eph: Ephemeris) -> str:
+    return eph.nav_message if isinstance(eph, GpsEphemeris) else ""
 
 
 class EphemerisStore:
@@ -307,7 +331,9 @@ class EphemerisStore:
             return False
         sets = self._by_prn.setdefault((eph.system, eph.prn), [])
         for old in sets:
-            if old.toe_gps_ns == eph.toe_gps_ns and old.iode == eph.iode:
+            # Galileo I/NAV and F/NAV sets of one IODnav share toe, not the clock: both kept
+            if (old.toe_gps_ns == eph.toe_gps_ns and old.iode == eph.iode
+                    and _nav_message(old) == _nav_message(eph)):
                 self.rejected["duplicate"] += 1
                 return False
         sets.append(eph)
@@ -329,17 +355,26 @@ class EphemerisStore:
     def all(self, prn: int, system: GnssSystem = GnssSystem.GPS) -> list[Ephemeris]:
         return list(self._by_prn.get((system, prn), []))
 
-    def select(self, prn: int, gps_ns: int, system: GnssSystem = GnssSystem.GPS) -> Ephemeris | None:
+    def select(self, prn: int, gps_ns: int, system: GnssSystem = GnssSystem.GPS,
+               signal: str | None = None) -> Ephemeris | None:
         """The data set to use for ``prn`` at ``gps_ns``, or None when none is valid.
 
         Among healthy sets whose fit interval covers the epoch (|t - toe| <= fit/2 + margin), the
         one with toe nearest the epoch; on a tie (an upload with a new IODE for the same toe) the
-        one transmitted last.
+        one transmitted last. Galileo: the sets whose clock refers to the ``signal``'s band first
+        (F/NAV for E5a, band 5; I/NAV for every other band and when ``signal`` is None), the other
+        message's sets where none of those is valid; F/NAV never for E5b (band 7: its group delay
+        is not in F/NAV). Apply :func:`for_signal` to the set returned.
         """
+        band = (signal or "1")[:1]
+        prefer_fnav = system is GnssSystem.GALILEO and band == "5"
         best: Ephemeris | None = None
-        best_key: tuple[float, float] | None = None
+        best_key: tuple[bool, float, float] | None = None
         for eph in self._by_prn.get((system, prn), []):
             if eph.health != 0 and not self.policy.use_unhealthy:
+                continue
+            fnav = _nav_message(eph) == "F/NAV"
+            if fnav and band == "7":
                 continue
             dt = abs(time_from_toe_s(eph, gps_ns))
             if dt > eph.fit_interval_h * 1800.0 + self.policy.fit_margin_s:
@@ -348,7 +383,7 @@ class EphemerisStore:
                 tx_from_toe_s = _fold_half_week(eph.transmission_tow_s - eph.toe_s)
                 if time_from_toe_s(eph, gps_ns) < tx_from_toe_s:
                     continue        # not yet broadcast at this epoch
-            key = (dt, -eph.transmission_tow_s)
+            key = (fnav != prefer_fnav, dt, -eph.transmission_tow_s)
             if best_key is None or key < best_key:
                 best, best_key = eph, key
         return best

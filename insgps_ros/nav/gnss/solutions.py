@@ -429,7 +429,7 @@ def _spp_input(epoch: ObservationEpoch, store: EphemerisStore, config: SolverCon
             if not math.isfinite(obs.pseudorange_m):
                 skipped["no pseudorange"] += 1
                 continue
-            eph = store.select(prn, epoch.gps_ns, sysig.system)
+            eph = store.select(prn, epoch.gps_ns, sysig.system, sysig.signal)
             if eph is None:
                 skipped["no valid ephemeris"] += 1
                 continue

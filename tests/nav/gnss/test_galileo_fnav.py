@@ -86,3 +86,75 @@ def test_fnav_orbits_and_clocks_against_real_e5a_pseudoranges() -> None:
         use = el > math.radians(15)
         spreads.append(float(np.max(np.abs(residual[use] - np.median(residual[use])))))
     assert max(spreads) < 8.0, spreads
+
+
+def test_fnav_gives_e1_users_the_same_clock_as_inav() -> None:
+    """I/NAV (E1/E5b clock, BGD(E1,E5b)) and F/NAV (E1/E5a clock, BGD(E1,E5a)) of one IODnav are
+    two references of one satellite clock: for an E1 user (for_signal "1C") they agree to about a
+    nanosecond; the F/NAV set's E5a group delay applied to E1 would leave up to ~9 ns (2.7 m)."""
+    from insgps_ros.nav.gnss.ephemeris import for_signal, satellite_clock_bias_s
+
+    nav = _nav()
+    inav = {(e.prn, e.iode): e for e in nav.all_ephemerides if e.system is GnssSystem.GALILEO}
+    right, wrong = [], []
+    for f in nav.galileo_fnav:
+        i = inav.get((f.prn, f.iode))
+        if i is None:
+            continue
+        t = f.toe_gps_ns
+        e1_inav = satellite_clock_bias_s(for_signal(i, "1C"), t)
+        right.append(satellite_clock_bias_s(for_signal(f, "1C"), t) - e1_inav)
+        wrong.append(satellite_clock_bias_s(f, t) - e1_inav)
+        assert for_signal(f, "5Q") is f                                     # E5a: the set as read
+        assert for_signal(f, "1C") is for_signal(f, "1C")                   # cached copy
+        # an E5b user of the I/NAV set: (f_E1/f_E5b)^2 BGD(E1,E5b)
+        assert for_signal(i, "7Q").tgd_s == pytest.approx(i.tgd_s * (1575.42 / 1207.14) ** 2)
+    assert len(right) >= 20
+    assert max(abs(d) for d in right) < 1.5e-9, right
+    assert max(abs(d) for d in wrong) > 4e-9, wrong
+
+
+def test_store_prefers_the_signals_own_clock_and_falls_back_to_the_other_message() -> None:
+    nav = _nav()
+    s = helpers.settings()
+    inav = [e for e in nav.all_ephemerides if e.system is GnssSystem.GALILEO]
+    store = EphemerisStore(s.ephemeris, inav + nav.galileo_fnav)
+    alone = (EphemerisStore(s.ephemeris, inav).rejected["duplicate"]
+             + EphemerisStore(s.ephemeris, nav.galileo_fnav).rejected["duplicate"])
+    assert store.rejected["duplicate"] == alone                # twins of one IODnav both kept
+    f = nav.galileo_fnav[0]
+    t = f.toe_gps_ns
+    e1 = store.select(f.prn, t, GnssSystem.GALILEO, "1C")
+    e5a = store.select(f.prn, t, GnssSystem.GALILEO, "5Q")
+    assert e5a is not None and e5a.nav_message == "F/NAV"
+    if any(e.prn == f.prn for e in inav):
+        assert e1 is not None and e1.nav_message == ""
+        assert store.select(f.prn, t, GnssSystem.GALILEO) is e1          # no signal: E1 (I/NAV)
+    # without I/NAV the F/NAV set serves E1 users (with BGD(E1,E5a) via for_signal), never E5b
+    only_fnav = EphemerisStore(s.ephemeris, nav.galileo_fnav)
+    got = only_fnav.select(f.prn, t, GnssSystem.GALILEO, "1C")
+    assert got is not None and got.nav_message == "F/NAV"
+    assert only_fnav.select(f.prn, t, GnssSystem.GALILEO, "7Q") is None
+
+
+def test_spp_with_galileo_from_fnav_alone_matches_inav() -> None:
+    """Galileo E1 SPP of the static pair's rover with the F/NAV sets alone (the right group delay
+    for E1) against the same with I/NAV: the positions agree to decimetres."""
+    from insgps_ros.io.rinex import read_obs
+    from insgps_ros.nav.gnss.solutions import single_point_position
+
+    nav = _nav()
+    s = helpers.settings(systems="E", robust_estimator="fde")
+    assert nav.klobuchar_alpha is not None and nav.klobuchar_beta is not None
+    iono = KlobucharCoefficients(nav.klobuchar_alpha, nav.klobuchar_beta)
+    inav = EphemerisStore(s.ephemeris, [e for e in nav.all_ephemerides if e.system is GnssSystem.GALILEO])
+    fnav = EphemerisStore(s.ephemeris, nav.galileo_fnav)
+    diffs = []
+    for k, epoch in enumerate(read_obs(helpers.STATIC_PAIR / "rover.obs", systems=(GnssSystem.GALILEO,))):
+        if k % 60:
+            continue
+        a = single_point_position(epoch, inav, s.solver, iono, with_velocity=False)
+        b = single_point_position(epoch, fnav, s.solver, iono, with_velocity=False)
+        assert len(b.prns) >= 5
+        diffs.append(float(np.linalg.norm(a.pos_e - b.pos_e)))
+    assert max(diffs) < 0.5, diffs
