@@ -8,8 +8,10 @@ trajectory between those posteriors on the 1/64 s grid. When the live ekf runs t
 computation on the same data, the two agree at every epoch to numerical noise (float rounding in
 different summation orders: micrometres, microdegrees); :func:`compare` measures it:
 position, velocity and attitude differences (max and RMS) at the epochs both have, and which
-epochs only one of them has (an epoch the live filter dropped as late, or one published only as
-part of a batch, of which the node sends the newest).
+epochs only one of them has (an epoch the live filter dropped as late). Both start at the same
+epoch from the same state (one initialization rule, :func:`~insgps_ros.nav.alignment.start_levelling`)
+on the same rows, and the node publishes every epoch, also those of the catch-up batch after its
+initialization.
 
 Nothing here touches ROS: the live side comes from a recorded bag (:func:`corrections_from_bag`)
 or from messages collected by the launcher (:func:`states_of_corrections`).
@@ -28,6 +30,7 @@ import numpy.typing as npt
 
 from insgps_ros.nav.filter.output import Solution
 from insgps_ros.nav.filter.record import EpochRecord
+from insgps_ros.nav.live.filter import EpochResult
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -70,6 +73,12 @@ def states_of_records(epochs: Iterable[EpochRecord]) -> EpochStates:
             continue
         rows.append((int(e.gps_ns), e.kind, e.post_nav[0:3], e.post_nav[3:6], e.post_nav[6:10]))
     return _states(rows)
+
+
+def states_of_results(results: Iterable[EpochResult]) -> EpochStates:
+    """The live filter's own results (:class:`~insgps_ros.nav.live.filter.EpochResult`), as the ekf
+    node publishes them, without DDS."""
+    return _states([(r.gps_ns, r.kind, r.state.pos_e, r.state.vel_e, r.state.q_e_b) for r in results])
 
 
 class _Xyz(Protocol):

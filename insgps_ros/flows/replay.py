@@ -6,8 +6,10 @@ the shipped files): ``RawImuBlock`` samples -> the exact sample grid
 (:class:`~insgps_ros.nav.live.resample.GridResampler`) -> the compensation chain of the
 mechanization node (volts with the channel calibration of imu_sampler.yaml, engineering units as
 they are) -> 64 Hz rows; ``ObservationEpoch`` (remote, master), ``GpsEphemeris``,
-``DualAntennaHeading`` through :mod:`insgps_ros.nodes.convert`. Then the forward filter and the
-RTS smoother, exactly as for files.
+``DualAntennaHeading`` through :mod:`insgps_ros.nodes.convert`; the averaging groups start on the
+absolute grid of the output rate, as in both live nodes
+(:func:`~insgps_ros.nav.live.rows.first_on_output_grid`), so the rows are the live rows. Then the
+forward filter and the RTS smoother, exactly as for files.
 
 What a bag may lack, and what is done (each said in :attr:`ReplayResult.notes`):
 - no master observations: single-receiver (undifferenced) processing;
@@ -53,6 +55,7 @@ from insgps_ros.nav.gnss.ephemeris import EphemerisStore
 from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch
 from insgps_ros.nav.imu.compensation import ImuCompensator, SensorCompensation
 from insgps_ros.nav.live.resample import GridResampler
+from insgps_ros.nav.live.rows import first_on_output_grid
 from insgps_ros.params import ekf as ekf_params
 from insgps_ros.params import imu_sampler, mechanization
 from insgps_ros.params.gnss import GnssSettings, load_gnss_settings
@@ -165,6 +168,12 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
                         seg_t.append([])
                         seg_w.append([])
                         seg_f.append([])
+                if av.next_sample_ns is None:
+                    # the averaging groups on the output grid, as the live nodes start them
+                    start = first_on_output_grid(grid, mech.design.sample_period_ns * mech.design.average)
+                    if start is None:
+                        continue
+                    grid, values = grid[start:], values[start:]
                 block = compensator.process(int(grid[0]), values)
                 if len(block):
                     seg_t[-1].append(block.gps_ns_end)

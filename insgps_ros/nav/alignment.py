@@ -104,6 +104,28 @@ class StaticPeriod:
         return (self.end_ns - self.start_ns) / NS_PER_S
 
 
+def _quiet_windows(ns: IntArray, omega_ib_b: FloatArray, f_b: FloatArray, config: AlignmentConfig,
+                   gps_speed_mps: FloatArray | None) -> tuple[npt.NDArray[np.bool_], int]:
+    """Per complete window of ``static_window_s`` (from the first sample): static or not; the width."""
+    n = len(ns)
+    if n < 2:
+        return np.zeros(0, dtype=bool), 0
+    dt_s = (ns[-1] - ns[0]) / (n - 1) / NS_PER_S
+    width = max(2, round(config.static_window_s / dt_s))
+    m = n // width
+    if m == 0:
+        return np.zeros(0, dtype=bool), width
+    w = np.asarray(omega_ib_b, dtype=np.float64)[: m * width].reshape(m, width, 3)
+    a = np.asarray(f_b, dtype=np.float64)[: m * width].reshape(m, width, 3)
+    quiet = (w.std(axis=1).max(axis=1) < config.static_gyro_std_radps) & (
+        a.std(axis=1).max(axis=1) < config.static_accel_std_mps2)
+    if gps_speed_mps is not None:
+        sp = np.asarray(gps_speed_mps, dtype=np.float64)[: m * width].reshape(m, width)
+        slow = np.where(np.isnan(sp), True, sp < config.static_max_gps_speed_mps).all(axis=1)
+        quiet &= slow
+    return np.asarray(quiet, dtype=bool), width
+
+
 def static_periods(gps_ns: IntArray, omega_ib_b: FloatArray, f_b: FloatArray,
                    config: AlignmentConfig = AlignmentConfig(),
                    gps_speed_mps: FloatArray | None = None) -> list[StaticPeriod]:
@@ -113,21 +135,8 @@ def static_periods(gps_ns: IntArray, omega_ib_b: FloatArray, f_b: FloatArray,
     """
     ns = np.asarray(gps_ns, dtype=np.int64)
     n = len(ns)
-    if n < 2:
-        return []
-    dt_s = (ns[-1] - ns[0]) / (n - 1) / NS_PER_S
-    width = max(2, round(config.static_window_s / dt_s))
-    m = n // width
-    if m == 0:
-        return []
-    w = np.asarray(omega_ib_b, dtype=np.float64)[: m * width].reshape(m, width, 3)
-    a = np.asarray(f_b, dtype=np.float64)[: m * width].reshape(m, width, 3)
-    quiet = (w.std(axis=1).max(axis=1) < config.static_gyro_std_radps) & (
-        a.std(axis=1).max(axis=1) < config.static_accel_std_mps2)
-    if gps_speed_mps is not None:
-        sp = np.asarray(gps_speed_mps, dtype=np.float64)[: m * width].reshape(m, width)
-        slow = np.where(np.isnan(sp), True, sp < config.static_max_gps_speed_mps).all(axis=1)
-        quiet &= slow
+    quiet, width = _quiet_windows(ns, omega_ib_b, f_b, config, gps_speed_mps)
+    m = len(quiet)
     periods: list[StaticPeriod] = []
     i = 0
     while i < m:
@@ -144,6 +153,57 @@ def static_periods(gps_ns: IntArray, omega_ib_b: FloatArray, f_b: FloatArray,
             periods.append(period)
         i = j + 1
     return periods
+
+
+@dataclass(frozen=True)
+class StartLevelling:
+    """The levelling rule's decision at a filter start (§3.4; :func:`start_levelling`)."""
+
+    static: bool
+    period: StaticPeriod | None     # static: the static period, sample indices from the start
+    rows: int                       # rows whose mean specific force levels (the period, or the first second)
+
+
+def start_levelling(gps_ns: IntArray, omega_ib_b: FloatArray, f_b: FloatArray, config: AlignmentConfig,
+                    max_rows: int, moving_rows: int, moving: bool, complete: bool) -> StartLevelling | None:
+    """The one initialization rule of the forward filter, post-mission and live (§3.4, eq. 3.6).
+
+    The rows given start at the first GNSS epoch with a fix. Levelling uses the static period that
+    starts there (consecutive static windows, :func:`static_periods`) up to ``max_rows``
+    (``levelling_max_s``); if the vehicle is not static there (the first window moves, the period
+    is shorter than ``static_min_duration_s``, or ``moving``: the GPS speed says so), the first
+    ``moving_rows`` (one second) while moving. The decision only ever uses rows up to the end of
+    that period (plus the window that ends it), so it is causal: with fewer rows than ``max_rows``
+    and ``complete`` False (the live filter, rows still arriving) it returns the decision as soon
+    as no further row can change it, else None (wait). ``complete`` True (post-mission: the data
+    end here) decides on what is there. Post-mission and live therefore level on the same rows
+    and start from the same state.
+    """
+    n = len(gps_ns)
+    full = complete or n >= max_rows
+    n1 = max(1, min(moving_rows, max_rows, n if full else moving_rows))
+    if n == 0:
+        return None
+    if moving:
+        return StartLevelling(False, None, n1) if full or n >= n1 else None
+    seg = slice(0, min(n, max_rows))
+    if full:
+        periods = static_periods(gps_ns[seg], omega_ib_b[seg], f_b[seg], config)
+        if periods and periods[0].first == 0:
+            return StartLevelling(True, periods[0], periods[0].stop - periods[0].first)
+        return StartLevelling(False, None, n1)
+    ns = np.asarray(gps_ns, dtype=np.int64)
+    quiet, _ = _quiet_windows(ns, omega_ib_b, f_b, config, None)
+    if len(quiet) == 0:
+        return None
+    ended = np.flatnonzero(~quiet)
+    if len(ended) == 0:
+        return None                         # still static at the newest complete window: wait
+    if ended[0] > 0:
+        periods = static_periods(ns, omega_ib_b, f_b, config)
+        if periods and periods[0].first == 0:
+            return StartLevelling(True, periods[0], periods[0].stop - periods[0].first)
+    return StartLevelling(False, None, n1) if n >= n1 else None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,10 @@ does, so both integrate identical rows), the remote and master observation epoch
 ephemerides (latched: a restarted ekf gets them at once) and the dual-antenna headings, and runs
 :class:`~insgps_ros.nav.live.filter.LiveFilter`: the forward filter of ``insgps process``
 (DD pseudorange and Doppler, heading, gate, feedback, yaw alignment), lagging the IMU stream by the
-GNSS latency. For each epoch it publishes a ``FilterCorrection`` (the corrected state at the epoch,
+GNSS latency; it initializes by the rule of ``insgps process`` (levelling over the static start,
+up to ``levelling_max_s``, decided as the rows arrive), so its first epoch and state are the
+post-mission ones, and it publishes the epochs since then in one batch. For each epoch it
+publishes a ``FilterCorrection`` (the corrected state at the epoch,
 covariance, sensor estimates; the mechanization node applies it with re-integration) and the
 filter's ``NavSatFix`` of the IMU point (ENU covariance in m², status from what the position rests
 on: DGPS -> GBAS_FIX, single receiver -> FIX, free-inertial / aligning -> NO_FIX).
@@ -101,9 +104,7 @@ class EkfApp:
         )
         live = build_nav(
             p,
-            lambda: LiveSettings(
-                p.number("live_max_master_wait_s"), p.number("live_hold_s"), p.number("live_init_wait_s")
-            ),
+            lambda: LiveSettings(p.number("live_max_master_wait_s"), p.number("live_hold_s")),
         )
         self.rate_hz = mech.design.sample_rate_hz
         rows = RowBuilder(
@@ -224,11 +225,14 @@ class EkfApp:
             for u in r.updates:
                 self.updates[u.kind] = self.updates.get(u.kind, 0) + (1 if u.accepted_rows else 0)
                 self.gated[u.kind] = self.gated.get(u.kind, 0) + len(u.rejected_rows)
-        if not results:
-            return
-        # a batch (catch-up after initialization): only the newest correction matters downstream
-        r = results[-1]
-        self.last = r
+        # every epoch, also each of a batch (the catch-up after the initialization, which waits for
+        # the levelling): the recorded outputs are complete; the mechanization applies the newest
+        for r in results:
+            self._publish(r)
+        if results:
+            self.last = results[-1]
+
+    def _publish(self, r: EpochResult) -> None:
         self.sequence += 1
         leap = convert.leap_seconds(r.gps_ns)
         self.pub_corr.publish(convert.filter_correction(r, self.sequence, leap))

@@ -61,7 +61,9 @@ class MechanizationApp:
             "outputs": 0,
             "wrong_rate_blocks": 0,
             "bad_corrections": 0,
+            "corrections_superseded": 0,
         }
+        self.pending: Any = None
         self.last_block_seq: int | None = None
         node = ctx.node
         self.pub_state = node.create_publisher(InsState, topics.INS_STATE, qos.SENSOR)
@@ -85,18 +87,28 @@ class MechanizationApp:
         if self.last_block_seq is not None and msg.sequence != self.last_block_seq + 1:
             self.counts["block_sequence_jumps"] = self.counts.get("block_sequence_jumps", 0) + 1
         self.last_block_seq = int(msg.sequence)
+        if self.pending is not None:
+            self.ins.apply(self.pending)
+            self.pending = None
         times, samples = convert.raw_imu_samples(msg)
         self.ins.add_samples(times, samples, volts)
         self._publish(self.ins.outputs())
 
     def _on_correction(self, msg: Any) -> None:
+        """Kept until the next block: of a batch (the ekf's catch-up after its initialization, one
+        correction per epoch since the first) only the newest is applied, each being the whole
+        corrected state, so a minute of epochs is one re-integration, not sixty."""
         try:
             correction = convert.correction_core(msg)
         except ValueError as err:
             self.counts["bad_corrections"] += 1
             self.ctx.log.error(str(err))
             return
-        self.ins.apply(correction)
+        if self.pending is not None:
+            self.counts["corrections_superseded"] += 1
+            if correction.gps_ns < self.pending.gps_ns:
+                return
+        self.pending = correction
 
     def _publish(self, outputs: list[Any]) -> None:
         for out in outputs:

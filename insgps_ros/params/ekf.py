@@ -135,13 +135,6 @@ ALIGNMENT_SPECS: tuple[ParamSpec, ...] = (
 # the ekf node (insgps_ros/nodes/ekf.py, insgps_ros/nav/live/filter.py)
 LIVE_SPECS: tuple[ParamSpec, ...] = (
     _f(
-        "live_init_wait_s",
-        "s",
-        "node: IMU data after the first epoch before initializing (levelling)",
-        0.0,
-        600.0,
-    ),
-    _f(
         "live_max_master_wait_s",
         "s",
         "node: wait this long for a base epoch before going single-receiver",

@@ -91,7 +91,7 @@ def run() -> dict[str, object]:
     sc = {"ephs": filter_ephs, "drive": drive, "settings": settings}
     options = _options()
     lf = LiveFilter(options, _gnss_inputs(sc, [], []), RowBuilder(_compensator(), 120.0),
-                    LiveSettings(max_master_wait_s=2.0, hold_s=0.2, init_wait_s=options.levelling_max_s))
+                    LiveSettings(max_master_wait_s=2.0, hold_s=0.2))
     rt = RealtimeIns(_compensator(), options.filter, options.strapdown, history_s=90.0, aided_timeout_s=3.0)
     ri = mi = 0
     results, outputs = [], []

@@ -54,12 +54,21 @@ def test_every_raw_input_is_in_the_sample_bag() -> None:
 
 
 def test_offline_forward_gives_the_live_corrections_back(replayed: object) -> None:
+    """One initialization rule (nav.alignment.start_levelling) and the same rows: the offline
+    forward filter is the live ekf's computation, epoch for epoch, from the first one on."""
     res = replayed
     live = lr.corrections_from_bag(BAG)
-    a = lr.compare(live, lr.states_of_records(res.forward_epochs))  # type: ignore[attr-defined]
+    offline = lr.states_of_records(res.forward_epochs)  # type: ignore[attr-defined]
+    a = lr.compare(live, offline)
     print(f"\nthe live run's corrections (recorded) vs the offline forward filter: {a.line()}")
-    assert a.matched > 0.8 * a.live_epochs
-    assert a.pos_rms_m < 1.0 and a.att_rms_deg < 1.0
+    assert a.first_gps_ns == int(offline.gps_ns[0]) and live.kind[0] == "start"
+    assert a.matched == a.live_epochs and a.only_live == 0 and a.only_offline == 0
+    # float rounding only (the attitude figure is arccos near 1: its resolution is ~1e-6 deg)
+    assert a.pos_max_m < 1e-6 and a.vel_max_mps < 1e-6 and a.att_max_deg < 1e-5
+    # every correction the ekf published has its NavSatFix, the same position
+    fix = lr.fixes_against(BAG, offline)
+    print(fix.line())
+    assert fix.compared == a.live_epochs and fix.pos_max_m < 1e-6
 
 
 def test_offline_solutions_meet_the_truth(replayed: object, tmp_path: Path) -> None:

@@ -115,3 +115,42 @@ def test_level_refuses_nonsense() -> None:
         al.level(np.array([0.1, 0.0, 0.2]))
     with pytest.raises(NavError, match="3 finite accelerometer means"):
         al.level(np.array([np.nan, 0.0, 9.8]))
+
+
+@pytest.mark.parametrize("start_s", [0.0, 20.0, 50.0, 55.0, 100.0, 300.0])
+def test_start_levelling_is_causal_live_decides_what_post_mission_decides(start_s: float) -> None:
+    """The one initialization rule (live ekf and post-mission): fed the rows after a start one at a
+    time, as the live filter gets them, the first decision it returns is the one made on all of
+    them, and it comes at the end of the static period (or at once when moving), not later."""
+    model = imu_sim.load_motionpak_model()
+    out = _chain_output(tr.van_trajectory(10.0), model)
+    config = ekf.load_alignment()
+    i0 = int(start_s * 64)
+    max_rows, one_s = 60 * 64, 64
+    seg = slice(i0, i0 + max_rows)
+    t, w, f = out.gps_ns_end[seg], out.omega_ib_b[seg], out.f_b[seg]
+    full = al.start_levelling(t, w, f, config, max_rows, one_s, False, True)
+    assert full is not None
+    decided_at = None
+    for n in [*range(1, len(t), 16), len(t)]:
+        lev = al.start_levelling(t[:n], w[:n], f[:n], config, max_rows, one_s, False, False)
+        if lev is not None:
+            decided_at = n
+            assert lev == full, (n, lev, full)
+            break
+    assert decided_at is not None
+    if full.static:
+        assert full.period is not None and full.period.first == 0
+        # decided one detector window after the period's end, or at levelling_max_s
+        assert decided_at <= min(full.period.stop + 2 * one_s, max_rows)
+    else:  # moving at once, or a short quiet spell (< static_min_duration_s) that ended
+        assert decided_at <= round(config.static_min_duration_s) * one_s + 2 * one_s + 16
+    # the van: static 0-60 s (levelled over the whole 60 s), moving at 100 s
+    if start_s == 0.0:
+        assert full.static and full.rows == max_rows
+    if start_s == 100.0:
+        assert not full.static and full.rows == one_s
+    # the GPS speed says moving: one second, decided after one second
+    moving = al.start_levelling(t[:one_s], w[:one_s], f[:one_s], config, max_rows, one_s, True, False)
+    assert moving == al.StartLevelling(False, None, one_s)
+    assert al.start_levelling(t[:10], w[:10], f[:10], config, max_rows, one_s, True, False) is None

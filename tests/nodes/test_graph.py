@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -24,6 +25,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import SHARED_DATA
+
+ROOT = Path(__file__).resolve().parents[2]
 
 pytestmark = pytest.mark.skipif(
     not (SHARED_DATA / "static_pair" / "base.nav").is_file(),
@@ -69,6 +72,14 @@ def test_simulated_graph_records_everything(
     foreign = subprocess.Popen([sys.executable, "-c", FOREIGN, "120"], env=other)
     bag = tmp_path / "run.bag"
     run_dir = tmp_path / "run"
+    # the shipped configuration with a 20 s levelling: the drive stands 60 s, and the ekf must be
+    # running (the mechanization aided) before it is killed at 60 s
+    config = tmp_path / "config"
+    shutil.copytree(ROOT / "config", config)
+    ekf_yaml = config / "ekf.yaml"
+    text = ekf_yaml.read_text()
+    assert "    levelling_max_s: 60.0" in text
+    ekf_yaml.write_text(text.replace("    levelling_max_s: 60.0", "    levelling_max_s: 20.0"))
     killer = threading.Thread(target=_kill_ekf_after, args=(run_dir, 60.0), daemon=True)
     killer.start()
     try:
@@ -81,6 +92,8 @@ def test_simulated_graph_records_everything(
                 "--simulate",
                 "--duration",
                 "90",
+                "--config",
+                str(config),
                 "--record",
                 str(bag),
                 "--run-dir",

@@ -38,9 +38,10 @@ def test_live_replay_matches_the_offline_forward_filter(tmp_path: Path, ros_doma
     offline = lr.states_of_records(replay(SAMPLE, run_dir / "config").forward_epochs)
     a = lr.compare(live, offline)
     print(f"\n{a.line()}")
-    # every epoch of the offline pass after the live filter's first published one is there (the
-    # catch-up batch at the initialization, 15 s of epochs, publishes its newest only)
-    assert a.matched >= a.offline_epochs - 30 and a.only_live == 0 and a.only_offline <= 3
+    # every epoch of the offline pass is there: the live filter starts where it starts (one
+    # initialization rule), and publishes each epoch of the catch-up batch after the levelling
+    assert a.first_gps_ns == int(offline.gps_ns[0])
+    assert a.matched >= a.offline_epochs - 3 and a.only_live == 0 and a.only_offline <= 3
     # the same computation: micrometres and microdegrees (float summation order, sequential vs joint
     # update of a heading arriving 60 ns before its GNSS epoch); a wrong unit, a lost or reordered
     # epoch gives centimetres to kilometres
@@ -49,8 +50,8 @@ def test_live_replay_matches_the_offline_forward_filter(tmp_path: Path, ros_doma
     counts = {t: bag.count(t) for t in bag.topics}
     assert counts[topics.FIX] == len(live)
     assert counts[topics.RAW_IMU] == open_bag(SAMPLE).count(topics.RAW_IMU)
-    # Imu at 64 Hz from the first correction on: 180 s minus the initialization
-    assert counts[topics.IMU] > 64 * 150
+    # Imu at 64 Hz from the first correction on: 180 s minus the initialization (the 60 s levelling)
+    assert counts[topics.IMU] > 64 * 110
 
 
 def _states(t_s: list[float], offset_m: float = 0.0, yaw_rad: float = 0.0) -> lr.EpochStates:
@@ -91,15 +92,16 @@ def _cut(src: Path, dst: Path, end_tow_s: float) -> Path:
 def test_files_played_through_the_graph_match_insgps_process(tmp_path: Path, ros_domain_env: dict[str, str]
                                                              ) -> None:
     """Item 2c: the files insgps process takes, as receivers and DAQ through the running graph: the
-    recorded NavSatFix and Imu are insgps process's forward solution (75 s of format_sample)."""
+    recorded NavSatFix and Imu are insgps process's forward solution (135 s of format_sample: the
+    60 s static levelling, then 75 s of the drive)."""
     from insgps_ros.cli import main
     from insgps_ros.io.trajectory.csv import read_trajectory
 
     d = SHARED_DATA / "format_sample"
     if not (d / "imu.csv").is_file():
         pytest.skip(f"{d} is absent")
-    imu = _cut(d / "imu.csv", tmp_path / "imu.csv", 417675.0)
-    heading = _cut(d / "heading.csv", tmp_path / "heading.csv", 417675.0)
+    imu = _cut(d / "imu.csv", tmp_path / "imu.csv", 417735.0)
+    heading = _cut(d / "heading.csv", tmp_path / "heading.csv", 417735.0)
     files = ["--remote", str(d / "remote.obs"), "--master", str(d / "master.obs"),
              "--master-position=-1640342.2869,-3667321.4890,4938626.0607", "--nav", str(d / "nav.rnx"),
              "--imu", str(imu), "--heading", str(heading), f"--lever-arm={LEVER}"]
@@ -120,6 +122,6 @@ def test_files_played_through_the_graph_match_insgps_process(tmp_path: Path, ros
     fix = lr.fixes_against(out, epochs)
     imu_a = lr.imu_against(out, offline.forward)
     print(f"\n{fix.line()}\n{imu_a.line()}")
-    assert fix.compared >= 75 - 20 and fix.pos_max_m < 1e-3
+    assert fix.compared >= 135 - 5 and fix.pos_max_m < 1e-3
     # the real-time Imu: rows computed before the latest correction arrived differ by that correction
     assert imu_a.compared > 64 * 50 and imu_a.att_p95_deg < 1e-3 and imu_a.att_max_deg < 1e-2

@@ -263,7 +263,8 @@ def test_graph_split_over_two_network_namespaces(ros_domain_env: dict[str, str],
                 },
             ),
             "mechanization": (in_b, {"filter_config_file": str(cfg / "ekf.yaml")}),
-            "ekf": (in_b, {"live_config_dir": str(cfg)}),
+            # a 20 s levelling (the drive stands 60 s): the ekf starts inside the 50 s the test runs
+            "ekf": (in_b, {"live_config_dir": str(cfg), "levelling_max_s": 20.0}),
         }
         for name, (wrap, over) in nodes.items():
             procs.append(

@@ -40,6 +40,7 @@ import math
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -413,7 +414,7 @@ class ForwardPass:
         head_i = 0
         # initialization
         first = self._initialize(src, fix_events, start_heading)
-        if first is None:
+        if first is None or first == "wait":
             raise NavError("no GNSS epoch with a position fix inside the IMU data")
         start_ns, fix_i = first
         while head_i < len(self.headings) and self.headings[head_i].gps_ns < start_ns:
@@ -537,7 +538,12 @@ class ForwardPass:
         src: GnssSource | None,
         fix_events: list[PreparedEpoch],
         start_heading: tuple[float, float] | None,
-    ) -> tuple[int, int] | None:
+        rows_complete: bool = True,
+    ) -> tuple[int, int] | Literal["wait"] | None:
+        """Start at the first GNSS epoch with a fix (module docstring). ``rows_complete`` False (the
+        live filter: rows still arriving): "wait" while the rows do not reach that epoch or do not
+        yet decide the levelling (:func:`~insgps_ros.nav.alignment.start_levelling`); nothing is
+        consumed then, so the live start is the post-mission one."""
         rows = self.rows
         approx = np.zeros(3)
         fix_i = 0
@@ -568,6 +574,8 @@ class ForwardPass:
                     continue
                 fix = _gnss_fix(ep, approx, None, None)
             t0 = ep.reception_ns
+            if not rows_complete and fix is not None and t0 >= rows.end_ns:
+                return "wait"
             if fix is None or t0 < rows.start_ns or t0 >= rows.end_ns:
                 if src is not None:
                     src.advance()
@@ -575,7 +583,10 @@ class ForwardPass:
                     fix_i += 1
                 continue
             break
-        self._start(t0, fix, start_heading)
+        lev = self._levelling(t0, fix, rows_complete)
+        if lev is None:
+            return "wait"
+        self._start(t0, fix, start_heading, lev)
         # the initializing epoch is also the first update
         self._gnss_epoch(ep, first=True)
         if src is not None:
@@ -584,28 +595,37 @@ class ForwardPass:
             fix_i += 1
         return t0, fix_i
 
-    def _start(self, t0: int, fix: _Fix, start_heading: tuple[float, float] | None) -> None:
+    def _levelling(self, t0: int, fix: _Fix, rows_complete: bool) -> al.StartLevelling | None:
+        """The levelling rule at t0 (:func:`~insgps_ros.nav.alignment.start_levelling`)."""
+        opt = self.opt
+        rows = self.rows
+        i0 = int(np.searchsorted(rows.gps_ns_end, t0, side="left"))
+        max_rows = int(opt.levelling_max_s * NS_PER_S / rows.dt_ns)
+        seg = slice(i0, i0 + max_rows)
+        speed = math.inf if fix.vel_e is None else float(np.linalg.norm(fix.vel_e))
+        # the GPS speed vetoes a static IMU only when it is clearly above its own noise
+        speed_sigma = math.inf if fix.vel_cov is None else math.sqrt(float(np.trace(fix.vel_cov)) / 3.0)
+        moving = speed > max(opt.alignment.static_max_gps_speed_mps, 3.0 * speed_sigma)
+        return al.start_levelling(rows.gps_ns_end[seg], rows.omega_ib_b[seg], rows.f_b[seg], opt.alignment,
+                                  max_rows, int(NS_PER_S / rows.dt_ns), moving, rows_complete)
+
+    def _start(self, t0: int, fix: _Fix, start_heading: tuple[float, float] | None,
+               lev: al.StartLevelling) -> None:
         cfg = self.cfg
         opt = self.opt
         rows = self.rows
         i0 = int(np.searchsorted(rows.gps_ns_end, t0, side="left"))
         speed = math.inf if fix.vel_e is None else float(np.linalg.norm(fix.vel_e))
-        window = min(int(opt.levelling_max_s * NS_PER_S / rows.dt_ns), len(rows) - i0)
-        seg = slice(i0, i0 + window)
-        periods = al.static_periods(rows.gps_ns_end[seg], rows.omega_ib_b[seg], rows.f_b[seg], opt.alignment)
-        # the GPS speed vetoes a static IMU only when it is clearly above its own noise
-        speed_sigma = math.inf if fix.vel_cov is None else math.sqrt(float(np.trace(fix.vel_cov)) / 3.0)
-        moving = speed > max(opt.alignment.static_max_gps_speed_mps, 3.0 * speed_sigma)
-        static = bool(periods) and periods[0].first == 0 and not moving
+        static = lev.static
+        p = lev.period
         if static:
-            p = periods[0]
-            f_mean = rows.f_b[seg][p.first : p.stop].mean(axis=0)
+            assert p is not None
+            f_mean = rows.f_b[i0 + p.first : i0 + p.stop].mean(axis=0)
             roll, pitch = al.level(f_mean)
             tilt_sigma = math.hypot(cfg.accel_bias_sigma_mps2 / 9.8, cfg.initial_tilt_sigma_rad * 0.1)
             self.stats["init: levelled static (s)"] = int(p.duration_s)
         else:
-            n1 = max(1, min(int(NS_PER_S / rows.dt_ns), window))
-            roll, pitch = al.level(rows.f_b[i0 : i0 + n1].mean(axis=0))
+            roll, pitch = al.level(rows.f_b[i0 : i0 + lev.rows].mean(axis=0))
             tilt_sigma = opt.moving_tilt_sigma_rad
             self.stats["init: levelled moving"] = 1
         # heading
@@ -665,8 +685,9 @@ class ForwardPass:
         eng = InsEngine(state, p0, cfg, opt.strapdown)
         eng.set_rows(rows)
         if static and opt.static_gyro_bias:
-            self._gyro_bias_from_static(eng, rows.omega_ib_b[seg][periods[0].first : periods[0].stop],
-                                        periods[0].duration_s, lat, dcm_e_l, known)
+            assert p is not None
+            self._gyro_bias_from_static(eng, rows.omega_ib_b[i0 + p.first : i0 + p.stop],
+                                        p.duration_s, lat, dcm_e_l, known)
         self.engine = eng
         self.aligned = known
         self.aligned_at_start = known

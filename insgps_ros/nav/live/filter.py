@@ -13,8 +13,13 @@ results come from the same code:
 - an event (GNSS epoch or heading) at time t is processed once the rows reach t + ``hold_s`` and
   no remote epoch before t still waits for its master, so that events are applied in time order
   (one whose time has already been passed is counted and dropped, never applied out of order);
-- initialization waits until ``init_wait_s`` of rows follow the first epoch (levelling needs
-  them: §3.4, and the static test looks ahead).
+- initialization is the post-mission one, with the same parameters (``levelling_max_s`` and the
+  static detector's): it happens at the first epoch with a fix as soon as the rows decide the
+  levelling there (:func:`~insgps_ros.nav.alignment.start_levelling`: the end of the static
+  period that starts at the epoch, at most ``levelling_max_s``; one second when moving) and the
+  dual-antenna headings of the second around it can have arrived (one second plus ``hold_s``), so
+  the live filter starts from the state ``insgps replay`` starts from, not from a shorter levelling;
+- a heading within ``heading_merge_s`` after a GNSS epoch is applied with it, as post-mission.
 
 After each epoch :meth:`LiveFilter.step` returns an :class:`EpochResult`: the corrected state at
 the epoch, its covariance, the sensor-error estimates and what the updates did. The forward
@@ -59,10 +64,9 @@ _UNPAIRED_MARGIN_NS = 10_000_000
 class LiveSettings:
     max_master_wait_s: float = 2.0
     hold_s: float = 0.2
-    init_wait_s: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("max_master_wait_s", "hold_s", "init_wait_s"):
+        for name in ("max_master_wait_s", "hold_s"):
             if not getattr(self, name) >= 0.0:
                 raise NavError(f"live filter: {name} = {getattr(self, name)} must be >= 0")
 
@@ -97,6 +101,7 @@ class LiveFilter:
         self.fp = ForwardPass(empty, gnss, None, [], options, self.source, None)
         self.fp.stats = self.stats
         self._seen_results = 0
+        self._next_init_ns = 0
 
     # ----------------------------------------------------------------- inputs
     def add_samples(self, times_ns: IntArray, samples: FloatArray, volts: bool = True) -> None:
@@ -150,6 +155,7 @@ class LiveFilter:
 
     # ----------------------------------------------------------------- the loop
     def _restart_pass(self) -> None:
+        self._next_init_ns = 0
         self.fp.engine = None
         self.fp.gsf = None
         self.fp.aligned = False
@@ -195,22 +201,30 @@ class LiveFilter:
         data_now = rows.end_ns
         self._pair_ready(data_now)
         hold = round(self.settings.hold_s * NS_PER_S)
+        merge = round(fp.cfg.heading_merge_s * NS_PER_S)
         out: list[EpochResult] = []
         if fp.engine is None:
             tag = self.source.peek_tag()
-            if tag is None or data_now < tag + round(self.settings.init_wait_s * NS_PER_S):
+            # the start takes a dual-antenna heading within a second of the epoch (ForwardPass._start)
+            if tag is None or data_now < tag + NS_PER_S + hold:
                 return []
             if tag < rows.start_ns:
                 self.source.advance()
                 self.stats["epoch: before the stored IMU rows"] += 1
                 return []
+            if data_now < self._next_init_ns:
+                return []
             fp.headings = list(self._headings)
             try:
-                first = fp._initialize(self.source, [], None)
+                first = fp._initialize(self.source, [], None, rows_complete=False)
             except NavError as err:
                 self.stats[f"initialization failed: {err}"] += 1
                 return []
-            if first is None:
+            if first is None or first == "wait":
+                # the levelling decision changes only with a new static-detector window, and once
+                # made it stays the same: try again a window later (a try costs two fixes and the
+                # detector over up to levelling_max_s of rows; every 64 Hz block would be too much)
+                self._next_init_ns = data_now + round(fp.opt.alignment.static_window_s * NS_PER_S)
                 return []
             out.append(self._result("start"))
         eng = fp.engine
@@ -237,10 +251,12 @@ class LiveFilter:
             t_h = head.gps_ns if head is not None else None
             if t_g is None and t_h is None:
                 break
-            take_gnss = t_h is None or (t_g is not None and t_g <= t_h)
+            # as ForwardPass.run: a heading this close to the GNSS epoch is applied with it
+            merged = t_g is not None and t_h is not None and abs(t_h - t_g) <= merge
+            take_gnss = t_h is None or (t_g is not None and t_g <= t_h) or merged
             t_next = t_g if take_gnss else t_h
             assert t_next is not None
-            if t_next + hold > data_now:
+            if max(t_next, t_h if merged and t_h is not None else t_next) + hold > data_now:
                 break                                    # wait for the rows (and late messages)
             if self._remote and t_next > self._remote[0].gps_ns - _UNPAIRED_MARGIN_NS:
                 break                                    # a remote epoch still waits for its master
@@ -248,7 +264,9 @@ class LiveFilter:
                 fp._advance_with_virtual(t_next)
                 if take_gnss:
                     assert nxt is not None
-                    fp._gnss_epoch(nxt)
+                    fp._gnss_epoch(nxt, heading=head if merged else None)
+                    if merged:
+                        self._headings.popleft()
                     src.advance()
                 else:
                     assert head is not None

@@ -122,10 +122,14 @@ class RealtimeIns:
             self.counts["corrections_waiting_for_rows"] += 1
             return True
         rows = self.rows.rows()
+        # the rates of the row whose interval holds the epoch, (end[i-1], end[i]]: the filter's state
+        # at c.gps_ns carries them as prev_* (InsEngine.advance_to ends in that row), and the next
+        # step's coning/sculling terms use them; the filter subtracted its estimates from before the
+        # update, this the updated ones (a difference of the drift's update times a coning term)
         i = int(np.searchsorted(rows.gps_ns_end, c.gps_ns, side="left"))
         i = min(i, len(rows) - 1)
-        prev_w = rows.omega_ib_b[max(i - 1, 0)] - c.gyro_drift_b
-        prev_f = rows.f_b[max(i - 1, 0)] - c.accel_bias_b
+        prev_w = rows.omega_ib_b[i] - c.gyro_drift_b
+        prev_f = rows.f_b[i] - c.accel_bias_b
         state = StrapdownState(c.gps_ns, c.pos_e, c.vel_e, c.q_e_b, prev_w, prev_f)
         engine = InsEngine(state, c.covariance, self.filter_config, self.strapdown_config,
                            c.gyro_drift_b, c.accel_bias_b)

@@ -30,6 +30,15 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 
+def first_on_output_grid(grid_ns: IntArray, group_ns: int) -> int | None:
+    """Index of the first sample that starts an averaging group on the absolute GPS grid of the
+    output rate (None: none in these samples). Every consumer of the samples (both live nodes, the
+    offline replay) starts its groups there after a (re)start, so rows are at the same times in
+    every process and a block cut there completes one."""
+    keep = np.asarray(grid_ns, dtype=np.int64) % group_ns == 0
+    return int(np.argmax(keep)) if keep.any() else None
+
+
 class RowStore:
     """64 Hz rows in time order, trimmed to a window; contiguous (a gap clears it)."""
 
@@ -119,13 +128,10 @@ class RowBuilder:
                 self.counts["sample_gaps"] += 1
                 averager.reset()  # restart the low-pass after the gap
             if averager.next_sample_ns is None:
-                # start the averaging groups on the absolute GPS grid of the output rate, so that
-                # rows are at the same times in every process and a block cut there completes one
-                keep = grid % self._group_ns == 0
-                if not keep.any():
+                start = first_on_output_grid(grid, self._group_ns)
+                if start is None:
                     continue
-                first = int(np.argmax(keep))
-                grid, values = grid[first:], values[first:]
+                grid, values = grid[start:], values[start:]
             block = self.compensator.process(int(grid[0]), values)
             if len(block) == 0:
                 continue

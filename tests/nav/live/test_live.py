@@ -130,7 +130,7 @@ def test_live_matches_the_offline_forward_filter_and_the_truth(scenario: dict[st
         options,
         _gnss_inputs(sc, [], []),
         RowBuilder(_compensator(), 120.0),
-        LiveSettings(max_master_wait_s=2.0, hold_s=0.2, init_wait_s=options.levelling_max_s),
+        LiveSettings(max_master_wait_s=2.0, hold_s=0.2),
     )
     rt = RealtimeIns(_compensator(), options.filter, options.strapdown, history_s=30.0, aided_timeout_s=3.0)
     remote = list(gnss.remote)  # type: ignore[attr-defined]
@@ -187,9 +187,18 @@ def test_live_matches_the_offline_forward_filter_and_the_truth(scenario: dict[st
     )
     assert rms_h < 3.0 and rms_v < 5.0
     # the offline forward filter (insgps process) on the same data
-    offline = pr.process(
-        _rows_offline(sc), options, _gnss_inputs(sc, remote, master), headings=headings
-    ).forward
+    processed = pr.process(_rows_offline(sc), options, _gnss_inputs(sc, remote, master), headings=headings)
+    offline = processed.forward
+    # one initialization rule (nav.alignment.start_levelling): the live filter starts where the
+    # post-mission one does and gives its epochs back to numerical noise (issue 12 item 2)
+    from insgps_ros.flows import live_replay as lr
+
+    a = lr.compare(lr.states_of_results(results), lr.states_of_records(processed.first.record.epochs))
+    print(f"\nlive filter vs offline forward: {a.line()}")
+    assert results[0].gps_ns == processed.first.start_ns
+    assert a.only_live == 0 and a.only_offline == 0 and a.matched == len(results)
+    # (the attitude figure is arccos near 1: its own resolution is ~1e-6 deg)
+    assert a.pos_max_m < 1e-6 and a.vel_max_mps < 1e-8 and a.att_max_deg < 1e-5
     keep = offline.gps_ns > drive.end_gps_ns - 60 * NS_PER_S
     tr = drive.trajectory.sample_gps(offline.gps_ns[keep])
     off_l = np.einsum(

@@ -71,7 +71,7 @@ ekf:
     heading_min_speed_mps: 2.0        # eq. 3.6 heading from GPS velocity only above this speed, m/s
     gps_velocity_sigma_mps: 0.1       # GPS velocity sigma per horizontal axis, m/s (heading sigma = this / speed)
     # The ekf node (live): the forward filter of `insgps process` fed as data arrive
-    live_init_wait_s: 15.0            # IMU data after the first GNSS epoch before initializing (levelling), s
+    # (initialization: the post-mission rule above, levelling_max_s and static_*, decided as the rows arrive)
     live_max_master_wait_s: 2.0       # base-data latency allowed before an epoch goes single-receiver, s
     live_hold_s: 0.2                  # an epoch's messages arrive together: process it 0.2 s after, s
     live_history_s: 120.0             # 64 Hz rows kept for (re-)initialization, s

@@ -10,13 +10,14 @@
 # static_pair: the a-posteriori variance factors are printed there).
 gnss:
   ros__parameters:
-    # constellations of SPP, DGPS and the filter's double differences (G GPS, E Galileo, C BeiDou;
-    # comma-separated), each with its signal (RINEX 3 code without the type letter): one receiver
+    # constellations of SPP, DGPS and the filter's double differences (G GPS, E Galileo, C BeiDou,
+    # R GLONASS; comma-separated), each with its signal (RINEX 3 code without the type letter): one receiver
     # clock per system in SPP, one reference satellite per system in the double differences
     systems: "G,E,C"
     signal: "1C"                          # GPS L1 C/A
     signal_galileo: "1C"                  # Galileo E1 (I/NAV ephemerides, BGD(E1,E5b))
-    signal_beidou: "2I"                   # BeiDou B1I (D1/D2 ephemerides, TGD1)
+    signal_beidou: "2I"                   # BeiDou B1I (D1/D2 ephemerides, TGD1); "6I" B3I (no group delay)
+    signal_glonass: "1C"                  # GLONASS L1 C/A (FDMA: the carrier of each satellite's channel)
     elevation_mask_deg: 10.0
     # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver.
     # Double differences: receiver noise and multipath (a-posteriori variance factor ~1 on the
@@ -41,6 +42,7 @@ gnss:
     spp_broadcast_sigma_m: 0.6
     spp_broadcast_sigma_galileo_m: 0.3     # Galileo SISRE ~0.3 m (Montenbruck et al. 2015, since improved)
     spp_broadcast_sigma_beidou_m: 1.0      # BeiDou SISRE 0.5-1.5 m (BDS-2 GEO/IGSO worst)
+    spp_broadcast_sigma_glonass_m: 1.5     # GLONASS SISRE ~1.5-2 m (Montenbruck et al. 2015)
     spp_ura_scale: 0.25
     # ionosphere: with the day's broadcast Klobuchar coefficients, fraction x the modelled slant
     # delay (Klobuchar removes about half); without them (config defaults) vertical sigma x the
@@ -55,6 +57,56 @@ gnss:
     spp_ionosphere_correlation_km: 1000.0
     # troposphere left by Saastamoinen: fraction x the modelled slant delay (~0.1 of 2.3 m zenith)
     spp_troposphere_residual_fraction: 0.1
+    # C/N0 weighting (SPP): sigma^2 += cn0_sigma^2 x 10^((C0 - C/N0) / 10), the tracking noise of
+    # the receiver type (nav/gnss/solutions.py pseudorange_noise_variances); 0 leaves the elevation
+    # weights alone. receiver_type auto: u-blox for UBX logs and RINEX headers naming u-blox,
+    # septentrio for headers naming SEPT, generic otherwise. Values: u-blox code noise ~0.5 m at
+    # 45 dB-Hz (F9P, open sky); Septentrio ~0.25 m. generic 0: with nothing known of the receiver
+    # the elevation model stands (the simulator's noise depends on elevation only).
+    receiver_type: "auto"
+    cn0_sigma_m_generic: 0.0
+    cn0_reference_dbhz_generic: 45.0
+    cn0_sigma_m_ublox: 0.5
+    cn0_reference_dbhz_ublox: 45.0
+    cn0_sigma_m_septentrio: 0.25
+    cn0_reference_dbhz_septentrio: 45.0
+    # robust estimation (SPP; issue 13 item 3): "m_estimator" = MSAC start over minimal subsets,
+    # Tukey biweight IRLS, then the chi-square FDE below on what is left; "fde" = the FDE alone.
+    # Tukey c = 4.685 is 95 % efficiency under Gaussian errors; negative residuals (a reflection
+    # is always a longer path) truncated at 3 c in the MSAC cost.
+    robust_estimator: "m_estimator"
+    robust_tukey_c: 4.685
+    robust_subsets: 200
+    robust_negative_truncation: 3.0
+    robust_max_iterations: 20
+    # Hatch carrier smoothing of every pseudorange with a continuous carrier (insgps gnss, SPP and
+    # DGPS, both receivers; nav/gnss/smoothing.py): time constant (100 s, RTCA DO-229's), reset
+    # after a gap, on loss of lock, lock-time reset, or code off the carrier prediction by more
+    # than the divergence limit (an undetected slip, a clock jump seen by the code alone)
+    carrier_smoothing: true
+    hatch_window_s: 100.0
+    hatch_max_gap_s: 5.0
+    hatch_max_divergence_m: 15.0
+    # DGPS velocity from the time-differenced carrier (central difference over the neighbouring
+    # epochs, nav/gnss/tdcp.py) where the carrier is continuous at both receivers; elsewhere the
+    # DD Doppler. Carrier sigma per receiver a + b / sin el (noise + multipath, millimetres); a
+    # carrier unseen for longer than carrier_max_gap_s counts as a new lock.
+    tdcp_velocity: true
+    phase_sigma_floor_m: 0.003
+    phase_sigma_elevation_m: 0.003
+    carrier_max_gap_s: 5.0
+    # GNSS-only filter of `insgps process` without --imu (nav/gnss/kinematic.py): constant
+    # velocity driven by white acceleration of these PSDs (a car: ~1 m/s^2 over a few seconds,
+    # q = a^2 / tau ~ 0.5 m^2/s^3 horizontal; vertical motion much smaller), the receiver clock as
+    # a TCXO (bias PSD c^2 h0 / 2 ~ 0.01 m^2/s, drift PSD c^2 2 pi^2 h-2 ~ 0.04 m^2/s^3 with
+    # h0 = 2e-19, h-2 = 2e-20: the simulator's), the velocity sigma when the first epoch has no
+    # Doppler, and a gap after which the filter starts again from an epoch solution
+    kinematic_accel_psd_horizontal_m2ps3: 0.5
+    kinematic_accel_psd_vertical_m2ps3: 0.05
+    kinematic_clock_bias_psd_m2ps: 0.01
+    kinematic_clock_drift_psd_m2ps3: 0.04
+    kinematic_initial_velocity_sigma_mps: 10.0
+    kinematic_max_gap_s: 10.0
     range_rate_sigma_floor_mps: 0.005
     range_rate_sigma_elevation_mps: 0.005
     max_iterations: 10

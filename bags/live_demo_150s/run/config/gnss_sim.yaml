@@ -41,3 +41,13 @@ gnss_sim:
     # outages as pairs (start, end) in seconds from the first epoch. Empty lists: open sky.
     building_mask_deg: []
     remote_outages_s: []
+    # reflections (urban canyons, remote only; nav/gnss/simulate.py): share of the time a satellite
+    # is received by a reflection alone, at the zenith and at the horizon (linear in cos el), the
+    # mean episode length, the extra path (always positive) and the C/N0 loss (a few dB: the C/N0
+    # stays plausible). 0, 0: open sky. An urban run (benchmarks/bench_urban.py) uses 0.1 / 0.6,
+    # i.e. 20-40 % of the satellites reflected.
+    nlos_probability_zenith: 0.0
+    nlos_probability_horizon: 0.0
+    nlos_mean_duration_s: 30.0
+    nlos_delay_m: [10.0, 60.0]
+    nlos_cn0_loss_dbhz: [0.0, 6.0]

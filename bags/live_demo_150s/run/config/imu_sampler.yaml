@@ -39,3 +39,5 @@ imu_sampler:
     nidaq_sample_clock_source: ""               # gps_sample_clock: e.g. /Dev1/PFI1 (time pulse at 640 Hz)
     nidaq_poll_interval_s: 0.002
     simulation_file: ""                # set by insgps run --simulate
+    realtime_priority: 20              # SCHED_FIFO priority of the process (0: normal class; params/realtime.py)
+    realtime_max_burst_s: 10.0              # runaway guard (RLIMIT_RTTIME) for the realtime threads, s

@@ -34,3 +34,5 @@ mechanization:
     imu_frame_id: "base_link"  # node: sensor_msgs/Imu frame (ROS body axes of the IMU point)
     odom_frame_id: "insgps_enu"  # node: Odometry frame: ENU tangent plane at the first corrected position
     odom_child_frame_id: "base_link"  # node: Odometry child frame
+    realtime_priority: 20  # node process: SCHED_FIFO priority of its threads (0: normal class; insgps_ros/params/realtime.py)
+    realtime_max_burst_s: 10.0  # runaway guard (RLIMIT_RTTIME) for the realtime threads, s
