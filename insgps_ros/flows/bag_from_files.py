@@ -7,9 +7,15 @@ Each input becomes the messages its node publishes (:mod:`insgps_ros.nodes.conve
 fields cross the boundary): IMU samples in ``RawImuBlock`` of ``block_samples`` (engineering units:
 rad/s, m/s^2, deg C as the message defines them, or volts as recorded), remote and master epochs as
 ``ObservationEpoch`` (the master with its station position), every broadcast ephemeris once as
-``GpsEphemeris`` at the start, headings as ``DualAntennaHeading``, on the topics of
+``GpsEphemeris``, headings as ``DualAntennaHeading``, on the topics of
 :mod:`insgps_ros.nodes.topics`. Log time is each message's time of validity (UTC, as the graph's
-receive time would be, without the latency). What the sample bag of ``bags/`` is made with until the
+receive time would be, without the latency). An ephemeris is written when a receiver would have
+it (:func:`ephemeris_log_ns`): at its transmission time (the RINEX "transmission time of
+message"; unknown: half its fit interval before toe, when GPS starts broadcasting a set),
+no earlier than the first observation epoch (a receiver already has the sets broadcast before it
+starts) and no later than the last one (sets broadcast after the data are written at the end, so
+``insgps replay`` has the same sets ``insgps process`` reads from the file, and a live replay
+never sees one before it was broadcast). What the sample bag of ``bags/`` is made with until the
 live demo records it, and the equivalence test of ``insgps replay`` against ``insgps process``.
 """
 
@@ -29,8 +35,8 @@ from insgps_ros.io.errors import DataError
 from insgps_ros.io.heading_csv import read_heading_csv
 from insgps_ros.io.imu.csv import read_imu_csv
 from insgps_ros.io.rinex import read_nav_file
-from insgps_ros.nav.gnss.types import AntennaHeading, ReceiverRole
-from insgps_ros.nav.gpstime import NS_PER_S, to_unix_ns
+from insgps_ros.nav.gnss.types import AntennaHeading, GpsEphemeris, ReceiverRole
+from insgps_ros.nav.gpstime import NS_PER_S, SECONDS_PER_WEEK, to_unix_ns
 
 
 @dataclass
@@ -39,6 +45,19 @@ class MadeBag:
     counts: dict[str, int]
     start_ns: int
     end_ns: int
+
+
+def ephemeris_log_ns(eph: GpsEphemeris, first_ns: int, last_ns: int) -> int:
+    """GPS time at which a receiver has ``eph`` (module docstring), inside [first_ns, last_ns]."""
+    toe_ns = eph.toe_gps_ns
+    if eph.transmission_tow_s >= 0.0:
+        # the transmission time is a time of week: the week is toe's, folded to within half a week
+        dt_s = eph.transmission_tow_s - eph.toe_s
+        dt_s -= round(dt_s / SECONDS_PER_WEEK) * SECONDS_PER_WEEK
+        tx_ns = toe_ns + round(dt_s * NS_PER_S)
+    else:
+        tx_ns = toe_ns - round(eph.fit_interval_h * 3600.0 / 2.0 * NS_PER_S)
+    return min(max(tx_ns, first_ns), last_ns)
 
 
 def make_bag(out: Path, remote: Path, nav: Path, imu: Path, master: Path | None = None,
@@ -95,14 +114,16 @@ def make_bag(out: Path, remote: Path, nav: Path, imu: Path, master: Path | None 
 
     def gnss_messages() -> Iterator[tuple[int, str, str, bytes]]:
         t0 = min(e.gps_ns for e in [*rem, *mas])
+        t1 = max(e.gps_ns for e in [*rem, *mas])
         seen = set()
         for eph in ephemerides:
             key = (eph.prn, eph.iode, eph.toe_s)
             if key in seen:
                 continue
             seen.add(key)
-            msg = convert.gps_ephemeris(eph, t0, convert.leap_seconds(t0))
-            yield t0, topics.EPHEMERIS, topics.TYPES[topics.EPHEMERIS], serialize_message(msg)
+            t = ephemeris_log_ns(eph, t0, t1)
+            msg = convert.gps_ephemeris(eph, t, convert.leap_seconds(t))
+            yield t, topics.EPHEMERIS, topics.TYPES[topics.EPHEMERIS], serialize_message(msg)
         for topic, epochs in ((topics.REMOTE_OBS, rem), (topics.MASTER_OBS, mas)):
             for e in epochs:
                 msg = convert.observation_epoch(e, convert.leap_seconds(e.gps_ns))

@@ -131,3 +131,39 @@ def test_bag_without_imu_is_refused_naming_the_topic(files_bag: Path, tmp_path: 
     assert "/insgps/imu/raw" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
     shutil.rmtree(bag)
+
+
+def test_make_bag_writes_each_ephemeris_when_a_receiver_has_it(files_bag: Path) -> None:
+    """Not all at the start: at its transmission time, clamped to the observation span (before it:
+    the receiver has the set at its start; after it: written at the end, so the bag keeps every set
+    of the file)."""
+    from insgps_ros.flows.bag_from_files import ephemeris_log_ns
+    from insgps_ros.io.bags.reader import open_bag
+    from insgps_ros.io.rinex import read_nav_file
+    from insgps_ros.nav.gpstime import NS_PER_S, from_unix_ns
+    from insgps_ros.nodes import convert, topics
+
+    bag = open_bag(files_bag)
+    obs = [m.log_time_ns for m in bag.messages({topics.REMOTE_OBS, topics.MASTER_OBS})]
+    first, last = min(obs), max(obs)
+    eph_msgs = list(bag.messages({topics.EPHEMERIS}))
+    file_sets = {(e.prn, e.iode, e.toe_s) for e in read_nav_file(DATA / "nav.rnx").ephemerides}
+    assert len(eph_msgs) == len(file_sets)            # every set of the file, once
+    times = np.array([m.log_time_ns for m in eph_msgs])
+    assert times.min() >= first and times.max() <= last
+    inside = 0
+    for m in eph_msgs:
+        e = convert.gps_ephemeris_core(bag.deserialize(m))
+        gps_log = from_unix_ns(m.log_time_ns, convert.leap_seconds(e.toe_gps_ns))
+        gps_first = from_unix_ns(first, convert.leap_seconds(e.toe_gps_ns))
+        gps_last = from_unix_ns(last, convert.leap_seconds(e.toe_gps_ns))
+        assert gps_log == ephemeris_log_ns(e, gps_first, gps_last)
+        tx = e.toe_gps_ns + round((e.transmission_tow_s - e.toe_s) * NS_PER_S)   # same week here
+        if gps_first < tx < gps_last:
+            inside += 1
+            assert gps_log == tx                       # broadcast during the data: at that time
+        elif tx <= gps_first:
+            assert gps_log == gps_first
+        else:
+            assert gps_log == gps_last
+    assert inside > 0 and int((times == first).sum()) < len(eph_msgs)
