@@ -42,7 +42,10 @@ def ros_domain() -> Iterator[Callable[[], int]]:
 @pytest.fixture
 def ros_domain_env(ros_domain: Callable[[], int]) -> dict[str, str]:
     """Environment for child processes on a leased ROS domain id, discovery on this host only
-    (Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE; ROS_LOCALHOST_ONLY is deprecated and removed here)."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    (Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE; ROS_LOCALHOST_ONLY is deprecated and removed here), and
+    the launcher's nodes in the normal scheduling class (INSGPS_REALTIME_PRIORITY=0,
+    params/realtime.py): tests share the cores with each other, FIFO threads would starve them."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               INSGPS_REALTIME_PRIORITY="0")
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env

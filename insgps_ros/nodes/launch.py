@@ -54,11 +54,13 @@ import yaml
 from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
 from insgps_ros.nodes.supervisor import EXIT_OK, ProcessSpec, Supervisor
+from insgps_ros.params import realtime
 from insgps_ros.params.files import config_path
 
 log = logging.getLogger("insgps.run")
 NODES = ("timebase", "imu_sampler", "gps_parser", "mechanization", "ekf")
 REPLAY_NODES = ("mechanization", "ekf")
+REALTIME_NODES = ("imu_sampler", "mechanization")   # the nodes with params/realtime.py's keys
 BEHIND_WARN_S = 2.0   # a replay whose nodes finish this long after the player did not keep up
 SIM_FILES = ("simulation.yaml", "receiver_sim.yaml", "gnss_sim.yaml", "imu_sim.yaml", "gnss.yaml")
 
@@ -296,6 +298,16 @@ def run(options: RunOptions) -> int:
     overrides: dict[str, dict[str, object]] = {n: dict(options.extra_overrides.get(n, {})) for n in NODES}
     overrides["mechanization"]["filter_config_file"] = str(cfg / "ekf.yaml")
     overrides["ekf"]["live_config_dir"] = str(cfg)
+    try:
+        priority = realtime.priority_from_environment()
+    except DataError as err:
+        log.error("refusing to start: %s", err)
+        return 2
+    if priority is not None:
+        for name in REALTIME_NODES:
+            overrides[name]["realtime_priority"] = priority
+        log.info("%s: realtime_priority %d for %s", realtime.REALTIME_PRIORITY_ENV, priority,
+                 ", ".join(REALTIME_NODES))
     played: list[str] = []
     played_blocks = 0
     if options.replay is not None:

@@ -15,13 +15,38 @@ every normal process on its core; measured with rclpy's experimental EventsExecu
 blocking once; beyond it the kernel ends the process (SIGXCPU, SIGKILL) and the launcher restarts
 it, in the normal class after its restart limit. It must exceed the longest legitimate burst (a
 first numba compilation, the release of the blocks that waited for the first clock model).
+
+``INSGPS_REALTIME_PRIORITY`` (environment of ``insgps run`` / ``insgps replay --live``): when set,
+the launcher gives every node that has ``realtime_priority`` this value instead of its parameter
+file's (0: the normal class). The test fixture of the graph tests sets it to 0
+(``tests/conftest.py``), so tests on a shared machine do not take cores at FIFO priority from
+each other; a value outside 0..99 or not an integer refuses the start, naming the variable.
 """
 
 from __future__ import annotations
 
-from insgps_ros.params.spec import ParamSpec
+import os
+
+from insgps_ros.params.spec import ConfigError, ParamSpec
 
 MAX_FIFO_PRIORITY = 99
+REALTIME_PRIORITY_ENV = "INSGPS_REALTIME_PRIORITY"
+
+
+def priority_from_environment() -> int | None:
+    """``INSGPS_REALTIME_PRIORITY`` (module docstring), None when unset or empty."""
+    text = os.environ.get(REALTIME_PRIORITY_ENV, "").strip()
+    if not text:
+        return None
+    try:
+        value = int(text)
+    except ValueError as err:
+        raise ConfigError(
+            f"{REALTIME_PRIORITY_ENV}={text!r}: not an integer (0..{MAX_FIFO_PRIORITY})"
+        ) from err
+    if not 0 <= value <= MAX_FIFO_PRIORITY:
+        raise ConfigError(f"{REALTIME_PRIORITY_ENV}={value}: outside 0..{MAX_FIFO_PRIORITY}")
+    return value
 
 REALTIME_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(

@@ -67,3 +67,20 @@ def test_a_runaway_realtime_thread_is_stopped_by_the_kernel() -> None:
     assert "survived" not in spin.stdout
     assert spin.returncode in (-signal.SIGXCPU, -signal.SIGKILL), (spin.returncode, spin.stderr)
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # pytest itself untouched
+
+
+def test_the_environment_overrides_the_priority_and_bad_values_are_refused(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from insgps_ros.params import realtime
+    from insgps_ros.params.spec import ConfigError
+
+    monkeypatch.delenv(realtime.REALTIME_PRIORITY_ENV, raising=False)
+    assert realtime.priority_from_environment() is None
+    monkeypatch.setenv(realtime.REALTIME_PRIORITY_ENV, "0")
+    assert realtime.priority_from_environment() == 0
+    monkeypatch.setenv(realtime.REALTIME_PRIORITY_ENV, " 30 ")
+    assert realtime.priority_from_environment() == 30
+    for bad, said in (("100", "outside 0..99"), ("-1", "outside 0..99"), ("fifo", "not an integer")):
+        monkeypatch.setenv(realtime.REALTIME_PRIORITY_ENV, bad)
+        with pytest.raises(ConfigError, match=f"INSGPS_REALTIME_PRIORITY.*{said}"):
+            realtime.priority_from_environment()
