@@ -6,7 +6,8 @@
 Then three thesis-style error tables against the simulated drive's truth, after the 30 s the live
 report also leaves for initialization and alignment: the real-time INS of the live run (InsState
 at 64 Hz, as ``insgps run`` reports it), the offline forward filter and the offline smoother, with
-the NEES of the two offline ones. Run: ``.venv/bin/python benchmarks/run.py live_bag``.
+the NEES of the two offline ones, and the live run's recorded corrections against the offline
+forward filter's epochs. Run: ``.venv/bin/python benchmarks/run.py live_bag``.
 """
 
 from __future__ import annotations
@@ -78,11 +79,20 @@ def run() -> dict[str, Any]:
                     entry["nees"] = str(exc)
             tables[name] = entry
             print(f"   {name}:\n" + ev.markdown_tables(tab, digits=3), flush=True)
+        # the live run's own forward solution back: its recorded corrections (every epoch it
+        # published) against the offline forward filter's epochs (issue 12 item 2)
+        from insgps_ros.flows import live_replay as lr
+
+        agree = lr.compare(lr.corrections_from_bag(bag), lr.states_of_records(res.forward_epochs))
+        print(f"   recorded corrections: {agree.line()}", flush=True)
+        live_vs_offline = {k: (round(v, 9) if isinstance(v, float) else v)
+                           for k, v in vars(agree).items()}
         size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file()) / 1e6
         return {"duration_s": DURATION_S, "run_wall_s": round(run_s, 1), "bag_mb": round(size, 1),
                 "bag_topics": {k: v for k, v in sorted(data.counts.items())},
                 "replay_wall_s": round(replay_s, 1), "replay_notes": res.notes, "mode": res.mode,
                 "settle_s": SETTLE_S, "tables": tables,
+                "live_corrections_vs_offline_forward": live_vs_offline,
                 "forward_rows_compared": int(np.count_nonzero((res.forward.gps_ns >= start)
                                                               & (res.forward.gps_ns <= end)))}
     finally:

@@ -295,3 +295,63 @@ def imu_against(bag_path: Path, forward: Solution) -> StreamAgreement:
     return StreamAgreement(topics.IMU, int(ok.sum()), nan, nan, float(da.max()),
                            float(np.sqrt(np.mean(da**2))), float(np.percentile(da, 50)),
                            float(np.percentile(da, 95)))
+
+
+def live_filter_on_bag(bag_path: Path, config_dir: Path | None = None) -> tuple[EpochStates, dict[str, int]]:
+    """The ekf node's computation without DDS: :class:`~insgps_ros.nav.live.filter.LiveFilter` fed a
+    recorded bag's raw topics in the order they arrived (log time), as ``EkfApp`` takes them (a step
+    after each IMU block; headings without a valid flag or sigma skipped), with the configuration
+    of ``config_dir`` (default: the shipped one). Returns its epochs and its counters. Compared with
+    the offline forward filter of :func:`insgps_ros.flows.replay.replay` on the same bag it shows
+    whether live and post-mission are one computation, independently of what the recorded run's
+    own ekf managed to publish (a loaded machine makes a node fall behind)."""
+    import dataclasses
+
+    from insgps_ros.flows.replay import _config_file, options_from_config
+    from insgps_ros.io.bags.reader import open_bag
+    from insgps_ros.nav.filter import process as pr
+    from insgps_ros.nav.filter.measurements import UndifferencedSettings
+    from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+    from insgps_ros.nav.imu.compensation import ImuCompensator
+    from insgps_ros.nav.live.filter import LiveFilter, LiveSettings
+    from insgps_ros.nav.live.rows import RowBuilder
+    from insgps_ros.nodes import convert, topics
+    from insgps_ros.params import ekf as ekf_params
+    from insgps_ros.params.files import config_path
+    from insgps_ros.params.imu_sampler import load_channels
+    from insgps_ros.params.spec import load_node
+
+    options, mech, gnss = options_from_config(config_dir)
+    options = dataclasses.replace(options, second_pass=False, smooth=False)
+    p = load_node(_config_file(config_dir, "ekf.yaml") or config_path("ekf.yaml"), "ekf", ekf_params.SPECS)
+    channels, _ = load_channels(_config_file(config_dir, "imu_sampler.yaml"))
+    s = gnss.solver
+    ud = UndifferencedSettings(s.signal, s.elevation_mask_rad, s.atmosphere, s.tropo_mapping,
+                               s.klobuchar_default, s.apply_ionosphere, s.apply_troposphere)
+    inputs = pr.GnssInputs(EphemerisStore(gnss.ephemeris, []), s, gnss.dd, ud)
+    rows = RowBuilder(ImuCompensator(mech.design, mech.compensation, channels, mech.tolerance_ns),
+                      p.number("live_history_s"))
+    lf = LiveFilter(options, inputs, rows,
+                    LiveSettings(p.number("live_max_master_wait_s"), p.number("live_hold_s")))
+    bag = open_bag(bag_path)
+    results: list[EpochResult] = []
+    wanted = {topics.RAW_IMU, topics.REMOTE_OBS, topics.MASTER_OBS, topics.EPHEMERIS, topics.HEADING}
+    for m in bag.messages(wanted & set(bag.topics)):
+        msg = bag.deserialize(m)
+        if m.topic == topics.RAW_IMU:
+            t, x = convert.raw_imu_samples(msg)
+            lf.add_samples(t, x, convert.raw_imu_is_volts(msg))
+            results += lf.step()
+        elif m.topic == topics.REMOTE_OBS:
+            lf.add_remote(convert.observation_epoch_core(msg))
+        elif m.topic == topics.MASTER_OBS:
+            lf.add_master(convert.observation_epoch_core(msg))
+        elif m.topic == topics.EPHEMERIS:
+            lf.add_ephemeris(convert.gps_ephemeris_core(msg))
+        else:
+            h = convert.dual_antenna_heading_core(msg)
+            lf.saw_heading(h.gps_ns)
+            if (int(msg.flags) & int(msg.FLAG_HEADING_VALID) and math.isfinite(h.heading_sigma_rad)
+                    and h.heading_sigma_rad > 0):
+                lf.add_heading(pr.HeadingObservation(h.gps_ns, h.heading_rad, float(h.heading_sigma_rad)))
+    return states_of_results(results), dict(lf.stats)

@@ -190,6 +190,7 @@ class EkfApp:
 
     def _on_heading(self, msg: Any) -> None:
         h = convert.dual_antenna_heading_core(msg)
+        self.filter.saw_heading(h.gps_ns)   # the GNSS epoch of this time need not wait for it
         if not msg.flags & msg.FLAG_HEADING_VALID:
             return
         sigma = (

@@ -53,22 +53,36 @@ def test_every_raw_input_is_in_the_sample_bag() -> None:
     assert size < 5e6
 
 
+def test_the_ekf_computation_on_the_bag_is_the_offline_forward_filter(replayed: object) -> None:
+    """One initialization rule (nav.alignment.start_levelling) and the same rows: the ekf node's
+    LiveFilter, fed the bag's raw topics in their arrival order, is the offline forward filter,
+    epoch for epoch, from the same first epoch (today's code on both sides)."""
+    res = replayed
+    offline = lr.states_of_records(res.forward_epochs)  # type: ignore[attr-defined]
+    live, _ = lr.live_filter_on_bag(BAG)
+    a = lr.compare(live, offline)
+    print(f"\nthe ekf's LiveFilter on the bag vs the offline forward filter: {a.line()}")
+    assert a.first_gps_ns == int(offline.gps_ns[0]) and live.kind[0] == "start"
+    assert a.matched == a.live_epochs == a.offline_epochs and a.only_live == 0 and a.only_offline == 0
+    # float rounding only (the attitude figure is arccos near 1: its resolution is ~1e-6 deg)
+    assert a.pos_max_m < 1e-6 and a.vel_max_mps < 1e-6 and a.att_max_deg < 1e-5
+
+
 def test_offline_forward_gives_the_live_corrections_back(replayed: object) -> None:
-    """One initialization rule (nav.alignment.start_levelling) and the same rows: the offline
-    forward filter is the live ekf's computation, epoch for epoch, from the first one on."""
+    """What the recorded run's ekf published (bags/README.md: at the recording, on that day's code,
+    0 m / 1.7e-6 deg at every published epoch). Today's code and configuration may have changed
+    the filter since (the bag is not re-recorded for each change), so this checks the recording is
+    the same navigation, every published epoch with its NavSatFix; the exact figure is printed."""
     res = replayed
     live = lr.corrections_from_bag(BAG)
     offline = lr.states_of_records(res.forward_epochs)  # type: ignore[attr-defined]
     a = lr.compare(live, offline)
     print(f"\nthe live run's corrections (recorded) vs the offline forward filter: {a.line()}")
-    assert a.first_gps_ns == int(offline.gps_ns[0]) and live.kind[0] == "start"
-    assert a.matched == a.live_epochs and a.only_live == 0 and a.only_offline == 0
-    # float rounding only (the attitude figure is arccos near 1: its resolution is ~1e-6 deg)
-    assert a.pos_max_m < 1e-6 and a.vel_max_mps < 1e-6 and a.att_max_deg < 1e-5
-    # every correction the ekf published has its NavSatFix, the same position
+    assert a.matched == a.live_epochs and a.only_live == 0 and a.first_gps_ns == int(offline.gps_ns[0])
+    assert a.pos_rms_m < 0.1 and a.att_rms_deg < 0.1
     fix = lr.fixes_against(BAG, offline)
     print(fix.line())
-    assert fix.compared == a.live_epochs and fix.pos_max_m < 1e-6
+    assert fix.compared == a.live_epochs and fix.pos_max_m < a.pos_max_m + 1e-6
 
 
 def test_offline_solutions_meet_the_truth(replayed: object, tmp_path: Path) -> None:

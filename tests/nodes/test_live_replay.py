@@ -124,4 +124,6 @@ def test_files_played_through_the_graph_match_insgps_process(tmp_path: Path, ros
     print(f"\n{fix.line()}\n{imu_a.line()}")
     assert fix.compared >= 135 - 5 and fix.pos_max_m < 1e-3
     # the real-time Imu: rows computed before the latest correction arrived differ by that correction
-    assert imu_a.compared > 64 * 50 and imu_a.att_p95_deg < 1e-3 and imu_a.att_max_deg < 1e-2
+    # (20-40 % of the rows: the ekf holds 0.2 s of data; one epoch's attitude correction while
+    # driving is ~1e-3 deg: measured p50 2.5e-4, p95 1.0e-3, max 1.6e-3 deg over 75 s of driving)
+    assert imu_a.compared > 64 * 50 and imu_a.att_p95_deg < 2e-3 and imu_a.att_max_deg < 1e-2

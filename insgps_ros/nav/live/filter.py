@@ -19,7 +19,12 @@ results come from the same code:
   period that starts at the epoch, at most ``levelling_max_s``; one second when moving) and the
   dual-antenna headings of the second around it can have arrived (one second plus ``hold_s``), so
   the live filter starts from the state ``insgps replay`` starts from, not from a shorter levelling;
-- a heading within ``heading_merge_s`` after a GNSS epoch is applied with it, as post-mission.
+- a heading within ``heading_merge_s`` of a GNSS epoch is applied with it, as post-mission; so
+  once headings are streaming, a GNSS epoch also waits (up to ``max_master_wait_s`` of data) until
+  a heading message at or after its time minus ``heading_merge_s`` has been seen (valid or not:
+  :meth:`LiveFilter.saw_heading`): a heading that arrives after its GNSS epoch would otherwise be
+  applied as its own update, not merged as post-mission (measured on the live demo bag in arrival
+  order: 3 of 144 epochs, 2.4 mm, before this wait).
 
 After each epoch :meth:`LiveFilter.step` returns an :class:`EpochResult`: the corrected state at
 the epoch, its covariance, the sensor-error estimates and what the updates did. The forward
@@ -102,6 +107,7 @@ class LiveFilter:
         self.fp.stats = self.stats
         self._seen_results = 0
         self._next_init_ns = 0
+        self._heading_seen_ns: int | None = None
 
     # ----------------------------------------------------------------- inputs
     def add_samples(self, times_ns: IntArray, samples: FloatArray, volts: bool = True) -> None:
@@ -135,6 +141,12 @@ class LiveFilter:
 
     def add_heading(self, heading: HeadingObservation) -> None:
         self._headings.append(heading)
+        self.saw_heading(heading.gps_ns)
+
+    def saw_heading(self, gps_ns: int) -> None:
+        """A heading message for ``gps_ns`` arrived (also one without a valid heading)."""
+        if self._heading_seen_ns is None or gps_ns > self._heading_seen_ns:
+            self._heading_seen_ns = gps_ns
 
     # ----------------------------------------------------------------- pairing
     def _pair_ready(self, data_now_ns: int) -> None:
@@ -202,6 +214,7 @@ class LiveFilter:
         self._pair_ready(data_now)
         hold = round(self.settings.hold_s * NS_PER_S)
         merge = round(fp.cfg.heading_merge_s * NS_PER_S)
+        wait = round(self.settings.max_master_wait_s * NS_PER_S)
         out: list[EpochResult] = []
         if fp.engine is None:
             tag = self.source.peek_tag()
@@ -260,6 +273,9 @@ class LiveFilter:
                 break                                    # wait for the rows (and late messages)
             if self._remote and t_next > self._remote[0].gps_ns - _UNPAIRED_MARGIN_NS:
                 break                                    # a remote epoch still waits for its master
+            if (take_gnss and not merged and t_g is not None and self._heading_seen_ns is not None
+                    and self._heading_seen_ns < t_g - merge and data_now - t_g < wait):
+                break                                    # the heading of this epoch may still come
             try:
                 fp._advance_with_virtual(t_next)
                 if take_gnss:
