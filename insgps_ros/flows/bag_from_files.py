@@ -6,8 +6,9 @@
 Each input becomes the messages its node publishes (:mod:`insgps_ros.nodes.convert`, the one place
 fields cross the boundary): IMU samples in ``RawImuBlock`` of ``block_samples`` (engineering units:
 rad/s, m/s^2, deg C as the message defines them, or volts as recorded), remote and master epochs as
-``ObservationEpoch`` (the master with its station position), every broadcast ephemeris once as
-``GpsEphemeris``, headings as ``DualAntennaHeading``, on the topics of
+``ObservationEpoch`` (the master with its station position), every broadcast ephemeris once
+(``GpsEphemeris``; Galileo and BeiDou ``KeplerEphemeris``; ``GlonassEphemeris``), headings as
+``DualAntennaHeading``, on the topics of
 :mod:`insgps_ros.nodes.topics`. Log time is each message's time of validity (UTC, as the graph's
 receive time would be, without the latency). An ephemeris is written when a receiver would have
 it (:func:`ephemeris_log_ns`): at its transmission time (the RINEX "transmission time of
@@ -35,8 +36,17 @@ from insgps_ros.io.errors import DataError
 from insgps_ros.io.heading_csv import read_heading_csv
 from insgps_ros.io.imu.csv import read_imu_csv
 from insgps_ros.io.rinex import read_nav_file
-from insgps_ros.nav.gnss.types import AntennaHeading, GpsEphemeris, ReceiverRole
+from insgps_ros.nav.gnss.types import (
+    AntennaHeading,
+    Ephemeris,
+    GlonassEphemeris,
+    GnssSystem,
+    GpsEphemeris,
+    ReceiverRole,
+)
 from insgps_ros.nav.gpstime import NS_PER_S, SECONDS_PER_WEEK, to_unix_ns
+
+_SYSTEMS_WITH_MESSAGE = (GnssSystem.GPS, GnssSystem.GALILEO, GnssSystem.BEIDOU, GnssSystem.GLONASS)
 
 
 @dataclass
@@ -47,10 +57,14 @@ class MadeBag:
     end_ns: int
 
 
-def ephemeris_log_ns(eph: GpsEphemeris, first_ns: int, last_ns: int) -> int:
-    """GPS time at which a receiver has ``eph`` (module docstring), inside [first_ns, last_ns]."""
+def ephemeris_log_ns(eph: Ephemeris, first_ns: int, last_ns: int) -> int:
+    """GPS time at which a receiver has ``eph`` (module docstring), inside [first_ns, last_ns]
+    (GLONASS: its message frame time when known)."""
     toe_ns = eph.toe_gps_ns
-    if eph.transmission_tow_s >= 0.0:
+    if isinstance(eph, GlonassEphemeris):
+        tx_ns = (eph.transmission_gps_ns if eph.transmission_gps_ns >= 0
+                 else toe_ns - round(eph.fit_interval_h * 3600.0 / 2.0 * NS_PER_S))
+    elif eph.transmission_tow_s >= 0.0:
         # the transmission time is a time of week: the week is toe's, folded to within half a week
         dt_s = eph.transmission_tow_s - eph.toe_s
         dt_s -= round(dt_s / SECONDS_PER_WEEK) * SECONDS_PER_WEEK
@@ -70,11 +84,15 @@ def make_bag(out: Path, remote: Path, nav: Path, imu: Path, master: Path | None 
 
     if block_samples < 1:
         raise DataError(f"--block-samples {block_samples}: at least 1")
+    # every system with a message: GPS (GpsEphemeris), Galileo I/NAV + F/NAV and BeiDou
+    # (KeplerEphemeris), GLONASS (GlonassEphemeris)
     if gnss_files.sniff_format(nav) == "rinex_nav":
-        ephemerides = list(read_nav_file(nav).ephemerides)
+        nav_file = read_nav_file(nav)
+        ephemerides: list[Ephemeris] = [*nav_file.all_ephemerides, *nav_file.galileo_fnav]
     else:
-        ephemerides = list(gnss_files.load_gps_ephemerides(nav))
-    if not ephemerides:
+        ephemerides = list(gnss_files.load_ephemerides(nav))
+    ephemerides = [e for e in ephemerides if e.system in _SYSTEMS_WITH_MESSAGE]
+    if not any(e.system is GnssSystem.GPS for e in ephemerides):
         raise DataError(f"{nav}: no GPS ephemeris")
     rem = list(gnss_files.load_observation_epochs(remote, ReceiverRole.REMOTE, "remote"))
     if not rem:
@@ -117,13 +135,17 @@ def make_bag(out: Path, remote: Path, nav: Path, imu: Path, master: Path | None 
         t1 = max(e.gps_ns for e in [*rem, *mas])
         seen = set()
         for eph in ephemerides:
-            key = (eph.prn, eph.iode, eph.toe_s)
+            glonass = isinstance(eph, GlonassEphemeris)
+            message = eph.nav_message if isinstance(eph, GpsEphemeris) else ""
+            key = (eph.system, eph.prn, eph.iode, eph.toe_gps_ns, message)
             if key in seen:
                 continue
             seen.add(key)
             t = ephemeris_log_ns(eph, t0, t1)
-            msg = convert.gps_ephemeris(eph, t, convert.leap_seconds(t))
-            yield t, topics.EPHEMERIS, topics.TYPES[topics.EPHEMERIS], serialize_message(msg)
+            topic = (topics.GLONASS_EPHEMERIS if glonass else
+                     topics.EPHEMERIS if eph.system is GnssSystem.GPS else topics.KEPLER_EPHEMERIS)
+            msg = convert.ephemeris_message(eph, t, convert.leap_seconds(t))
+            yield t, topic, topics.TYPES[topic], serialize_message(msg)
         for topic, epochs in ((topics.REMOTE_OBS, rem), (topics.MASTER_OBS, mas)):
             for e in epochs:
                 msg = convert.observation_epoch(e, convert.leap_seconds(e.gps_ns))

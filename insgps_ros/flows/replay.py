@@ -52,7 +52,7 @@ from insgps_ros.nav.filter.kalman import UpdateResult
 from insgps_ros.nav.filter.output import Solution
 from insgps_ros.nav.filter.record import EpochRecord
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gnss.types import Ephemeris, GpsEphemeris, ObservationEpoch
 from insgps_ros.nav.imu.compensation import ImuCompensator, SensorCompensation
 from insgps_ros.nav.live.resample import GridResampler
 from insgps_ros.nav.live.rows import first_on_output_grid
@@ -112,13 +112,15 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
     if tp.RAW_IMU not in have or bag.count(tp.RAW_IMU) == 0:
         raise BagError(f"{bag.path}: no IMU samples ({tp.RAW_IMU}, insgps_msgs/msg/RawImuBlock): nothing to "
                        f"integrate; the bag holds {sorted(have) or 'no topics'}")
-    wanted = [tp.RAW_IMU, tp.REMOTE_OBS, tp.MASTER_OBS, tp.EPHEMERIS, tp.HEADING, tp.RECEIVER_FIX]
+    wanted = [tp.RAW_IMU, tp.REMOTE_OBS, tp.MASTER_OBS, tp.EPHEMERIS, tp.KEPLER_EPHEMERIS,
+              tp.GLONASS_EPHEMERIS, tp.HEADING, tp.RECEIVER_FIX]
     bag.check_types([t for t in wanted if t in have])
     counts: Counter[str] = Counter()
     notes = list(bag.notes)
     remote: list[ObservationEpoch] = []
     master: list[ObservationEpoch] = []
-    ephemerides: dict[tuple[int, int, float], GpsEphemeris] = {}
+    # every system's ephemerides (bags before KeplerEphemeris/GlonassEphemeris hold GPS only)
+    ephemerides: dict[tuple[int, int, int, int, str], Ephemeris] = {}
     headings: list[pr.HeadingObservation] = []
     fixes: list[pr.ReceiverFix] = []
     station: FloatArray | None = None
@@ -188,9 +190,16 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
             if station is None and e.station_position_e_m is not None:
                 station = np.asarray(e.station_position_e_m, dtype=np.float64)
             master.append(e)
-        elif m.topic == tp.EPHEMERIS:
-            eph = convert.gps_ephemeris_core(msg)
-            ephemerides.setdefault((eph.prn, eph.iode, eph.toe_s), eph)
+        elif m.topic in (tp.EPHEMERIS, tp.KEPLER_EPHEMERIS, tp.GLONASS_EPHEMERIS):
+            try:
+                eph = (convert.gps_ephemeris_core(msg) if m.topic == tp.EPHEMERIS else
+                       convert.kepler_ephemeris_core(msg) if m.topic == tp.KEPLER_EPHEMERIS else
+                       convert.glonass_ephemeris_core(msg))
+            except ValueError:
+                counts["ephemerides_refused"] += 1
+                continue
+            ephemerides.setdefault((int(eph.system), eph.prn, eph.toe_gps_ns, eph.iode,
+                                    eph.nav_message if isinstance(eph, GpsEphemeris) else ""), eph)
         elif m.topic == tp.HEADING:
             if not int(msg.flags) & int(msg.FLAG_HEADING_VALID):
                 counts["headings_invalid"] += 1

@@ -19,8 +19,10 @@ from insgps_msgs.msg import (
     ClockModel,
     DualAntennaHeading,
     FilterCorrection,
+    GlonassEphemeris,
     GpsEphemeris,
     InsState,
+    KeplerEphemeris,
     ObservationEpoch,
     RawImuBlock,
 )
@@ -254,6 +256,68 @@ def gps_ephemeris(eph: gt.GpsEphemeris, received_gps_ns: int, leap_seconds: int)
 def gps_ephemeris_core(msg: Any) -> gt.GpsEphemeris:
     values = {name: getattr(msg, name) for name in _EPH_FIELDS}
     return gt.GpsEphemeris(**values, transmission_tow_s=float(msg.transmission_time_s))
+
+
+_KEPLER_SYSTEMS = (gt.GnssSystem.GALILEO, gt.GnssSystem.BEIDOU)
+_GLONASS_FIELDS = ("prn", "frequency_channel", "toe_gps_ns", "minus_tau_n_s", "gamma_n", "health", "age_days",
+                   "transmission_gps_ns", "ura_m", "fit_interval_h")
+_GLONASS_VECTORS = ("pos_e_m", "vel_e_mps", "acc_e_mps2")
+
+
+def ephemeris_message(eph: gt.Ephemeris, received_gps_ns: int, leap_seconds: int) -> Any:
+    """The message of any ephemeris: GpsEphemeris (GPS LNAV), KeplerEphemeris (Galileo I/NAV and
+    F/NAV, BeiDou), GlonassEphemeris. ValueError for a system without a message (QZSS, SBAS)."""
+    if isinstance(eph, gt.GlonassEphemeris):
+        return glonass_ephemeris(eph, received_gps_ns, leap_seconds)
+    if eph.system is gt.GnssSystem.GPS:
+        return gps_ephemeris(eph, received_gps_ns, leap_seconds)
+    return kepler_ephemeris(eph, received_gps_ns, leap_seconds)
+
+
+def kepler_ephemeris(eph: gt.GpsEphemeris, received_gps_ns: int, leap_seconds: int) -> KeplerEphemeris:
+    if eph.system not in _KEPLER_SYSTEMS:
+        raise ValueError(f"{eph.sat_id}: no KeplerEphemeris for {eph.system.name} (Galileo and BeiDou travel "
+                         "as KeplerEphemeris, GPS as GpsEphemeris)")
+    msg = KeplerEphemeris()
+    msg.header.stamp = stamp(received_gps_ns, leap_seconds)
+    msg.system = int(eph.system)
+    msg.nav_message = eph.nav_message
+    for name in _EPH_FIELDS:
+        setattr(msg, name, type(getattr(msg, name))(getattr(eph, name)))
+    msg.transmission_time_s = float(eph.transmission_tow_s)
+    return msg
+
+
+def kepler_ephemeris_core(msg: Any) -> gt.GpsEphemeris:
+    system = gt.GnssSystem(int(msg.system))
+    if system not in _KEPLER_SYSTEMS:
+        raise ValueError(f"KeplerEphemeris with system {int(msg.system)} ({system.name}): only Galileo and "
+                         "BeiDou travel as KeplerEphemeris")
+    values = {name: getattr(msg, name) for name in _EPH_FIELDS}
+    return gt.GpsEphemeris(**values, transmission_tow_s=float(msg.transmission_time_s), system=system,
+                           nav_message=str(msg.nav_message))
+
+
+def glonass_ephemeris(eph: gt.GlonassEphemeris, received_gps_ns: int, leap_seconds: int) -> GlonassEphemeris:
+    msg = GlonassEphemeris()
+    msg.header.stamp = stamp(received_gps_ns, leap_seconds)
+    for name in _GLONASS_FIELDS:
+        setattr(msg, name, type(getattr(msg, name))(getattr(eph, name)))
+    for name in _GLONASS_VECTORS:
+        setattr(msg, name, np.asarray(getattr(eph, name), dtype=np.float64))
+    return msg
+
+
+def glonass_ephemeris_core(msg: Any) -> gt.GlonassEphemeris:
+    values: dict[str, Any] = {name: getattr(msg, name) for name in _GLONASS_FIELDS}
+    for name in ("prn", "frequency_channel", "toe_gps_ns", "health", "age_days", "transmission_gps_ns"):
+        values[name] = int(values[name])
+    for name in ("minus_tau_n_s", "gamma_n", "ura_m", "fit_interval_h"):
+        values[name] = float(values[name])
+    for name in _GLONASS_VECTORS:
+        x, y, z = (float(v) for v in getattr(msg, name))
+        values[name] = (x, y, z)
+    return gt.GlonassEphemeris(**values)
 
 
 def dual_antenna_heading(h: gt.AntennaHeading, leap_seconds: int) -> DualAntennaHeading:

@@ -55,8 +55,10 @@ class EkfApp:
         from insgps_msgs.msg import (
             DualAntennaHeading,
             FilterCorrection,
+            GlonassEphemeris,
             GpsEphemeris,
             InsState,
+            KeplerEphemeris,
             ObservationEpoch,
             RawImuBlock,
         )
@@ -136,6 +138,10 @@ class EkfApp:
             node.create_subscription(ObservationEpoch, topics.REMOTE_OBS, self._on_remote, qos.INPUTS),
             node.create_subscription(ObservationEpoch, topics.MASTER_OBS, self._on_master, qos.INPUTS),
             node.create_subscription(GpsEphemeris, topics.EPHEMERIS, self._on_eph, qos.LATCHED_INPUTS),
+            node.create_subscription(KeplerEphemeris, topics.KEPLER_EPHEMERIS, self._on_kepler_eph,
+                                     qos.LATCHED_INPUTS),
+            node.create_subscription(GlonassEphemeris, topics.GLONASS_EPHEMERIS, self._on_glonass_eph,
+                                     qos.LATCHED_INPUTS),
             node.create_subscription(DualAntennaHeading, topics.HEADING, self._on_heading, qos.INPUTS),
         ]
         self.ins_sub = node.create_subscription(InsState, topics.INS_STATE, self._on_ins, qos.SENSOR)
@@ -187,6 +193,21 @@ class EkfApp:
     def _on_eph(self, msg: Any) -> None:
         self.counts["ephemerides"] += 1
         self.filter.add_ephemeris(convert.gps_ephemeris_core(msg))
+
+    def _on_kepler_eph(self, msg: Any) -> None:
+        """Galileo / BeiDou sets into the same EphemerisStore; a message of another system is counted."""
+        try:
+            eph = convert.kepler_ephemeris_core(msg)
+        except ValueError:
+            self.counts["ephemerides_refused"] = self.counts.get("ephemerides_refused", 0) + 1
+            return
+        key = f"ephemerides_{eph.system.name.lower()}"
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self.filter.add_ephemeris(eph)
+
+    def _on_glonass_eph(self, msg: Any) -> None:
+        self.counts["ephemerides_glonass"] = self.counts.get("ephemerides_glonass", 0) + 1
+        self.filter.add_ephemeris(convert.glonass_ephemeris_core(msg))
 
     def _on_heading(self, msg: Any) -> None:
         h = convert.dual_antenna_heading_core(msg)

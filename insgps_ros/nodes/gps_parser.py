@@ -49,7 +49,9 @@ ROLES = {"remote": ReceiverRole.REMOTE, "master": ReceiverRole.MASTER, "heading"
 class ParserApp:
     def __init__(self, ctx: NodeContext) -> None:
         from insgps_msgs.msg import ClockModel, DualAntennaHeading
+        from insgps_msgs.msg import GlonassEphemeris as GloMsg
         from insgps_msgs.msg import GpsEphemeris as EphMsg
+        from insgps_msgs.msg import KeplerEphemeris as KepMsg
         from insgps_msgs.msg import ObservationEpoch as ObsMsg
         from sensor_msgs.msg import NavSatFix
 
@@ -59,6 +61,8 @@ class ParserApp:
         self.pub_remote = node.create_publisher(ObsMsg, topics.REMOTE_OBS, qos.EVENTS)
         self.pub_master = node.create_publisher(ObsMsg, topics.MASTER_OBS, qos.EVENTS)
         self.pub_eph = node.create_publisher(EphMsg, topics.EPHEMERIS, qos.LATCHED)
+        self.pub_kepler = node.create_publisher(KepMsg, topics.KEPLER_EPHEMERIS, qos.LATCHED)
+        self.pub_glonass = node.create_publisher(GloMsg, topics.GLONASS_EPHEMERIS, qos.LATCHED)
         self.pub_heading = node.create_publisher(DualAntennaHeading, topics.HEADING, qos.EVENTS)
         self.pub_fix = node.create_publisher(NavSatFix, topics.RECEIVER_FIX, qos.EVENTS)
         self.stop = threading.Event()
@@ -67,7 +71,7 @@ class ParserApp:
         self.decoders: dict[str, ReceiverDecoder] = {}
         self.errors: dict[str, str] = {}
         self.sources: dict[str, Any] = {}
-        self.ephemerides: set[tuple[int, int, float]] = set()
+        self.ephemerides: set[tuple[GnssSystem, int, int, int, str]] = set()
         self.station: StationPosition | None = None
         # GPS time from the timebase (or the remote receiver's own epochs): the week of the base's
         # RTCM 3 time of week and of 10-bit LNAV weeks; the host clock can be far off (a replayed
@@ -171,21 +175,24 @@ class ParserApp:
                     self.pub_remote, convert.observation_epoch(record, convert.leap_seconds(record.gps_ns))
                 )
             counts["epochs"] += 1
-        elif isinstance(record, GlonassEphemeris) or (
-                isinstance(record, GpsEphemeris) and record.system is not GnssSystem.GPS):
-            # insgps_msgs/GpsEphemeris has no system field yet: a Galileo set must not pass as GPS
-            counts["ephemerides_other_systems"] += 1
-        elif isinstance(record, GpsEphemeris):
-            key = (record.prn, record.iode, record.toe_s)
+        elif isinstance(record, GlonassEphemeris | GpsEphemeris):
+            # GPS LNAV as GpsEphemeris, Galileo and BeiDou as KeplerEphemeris, GLONASS as
+            # GlonassEphemeris; each data set once (system, PRN, toe, IODE, message)
+            message = "" if isinstance(record, GlonassEphemeris) else record.nav_message
+            key = (record.system, record.prn, record.toe_gps_ns, record.iode, message)
             with self.lock:
                 new = key not in self.ephemerides
                 self.ephemerides.add(key)
-            if new:
-                publish(
-                    self.pub_eph,
-                    convert.gps_ephemeris(record, record.toe_gps_ns, convert.leap_seconds(record.toe_gps_ns)),
-                )
-            counts["ephemerides"] += 1
+            if record.system in (GnssSystem.GPS, GnssSystem.GALILEO, GnssSystem.BEIDOU, GnssSystem.GLONASS):
+                if new:
+                    pub = (self.pub_glonass if isinstance(record, GlonassEphemeris) else
+                           self.pub_eph if record.system is GnssSystem.GPS else self.pub_kepler)
+                    publish(pub, convert.ephemeris_message(record, record.toe_gps_ns,
+                                                           convert.leap_seconds(record.toe_gps_ns)))
+                counts["ephemerides" if record.system is GnssSystem.GPS
+                       else f"ephemerides_{record.system.name.lower()}"] += 1
+            else:
+                counts["ephemerides_other_systems"] += 1
         elif isinstance(record, AntennaHeading):
             publish(
                 self.pub_heading, convert.dual_antenna_heading(record, convert.leap_seconds(record.gps_ns))

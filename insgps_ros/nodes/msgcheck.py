@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 MESSAGE_NAMES = [
-    "RawImuBlock", "SatelliteObservation", "ObservationEpoch", "GpsEphemeris",
+    "RawImuBlock", "SatelliteObservation", "ObservationEpoch", "GpsEphemeris", "KeplerEphemeris",
+    "GlonassEphemeris",
     "DualAntennaHeading", "InsState", "FilterCorrection", "ClockModel",
 ]
 _INT_RANGES = {
@@ -37,6 +38,9 @@ def _value(type_str: str, rng: np.random.Generator) -> Any:
     if type_str.startswith("sequence<"):
         inner = type_str[len("sequence<"):-1].split(",")[0]
         return [_value(inner, rng) for _ in range(3)]
+    if type_str.endswith("]") and "[" in type_str:            # fixed-size array, e.g. double[3]
+        inner, size = type_str[:-1].split("[")
+        return [_value(inner, rng) for _ in range(int(size))]
     if type_str in ("double", "float"):
         value = float(rng.uniform(-1e3, 1e3))
         return float(np.float32(value)) if type_str == "float" else value
@@ -57,7 +61,7 @@ def sample_message(cls: Any, rng: np.random.Generator) -> Any:
     msg = cls()
     for field, type_str in msg.get_fields_and_field_types().items():
         value = _value(type_str, rng)
-        if type_str in ("sequence<double>", "sequence<float>"):
+        if type_str in ("sequence<double>", "sequence<float>") or type_str.startswith(("double[", "float[")):
             value = np.asarray(value, dtype=np.float64 if "double" in type_str else np.float32)
         setattr(msg, field, value)
     return msg

@@ -24,6 +24,8 @@ from insgps_ros.nodes import qos, topics
 
 QOS_OF = {
     topics.EPHEMERIS: qos.LATCHED,
+    topics.KEPLER_EPHEMERIS: qos.LATCHED,
+    topics.GLONASS_EPHEMERIS: qos.LATCHED,
     topics.RAW_IMU: qos.RAW,
     topics.INS_STATE: qos.SENSOR,
     topics.IMU: qos.SENSOR,

@@ -8,6 +8,8 @@
 | /insgps/gps/remote/observations | insgps_msgs/ObservationEpoch | gps_parser | EVENTS |
 | /insgps/gps/master/observations | insgps_msgs/ObservationEpoch | gps_parser | EVENTS |
 | /insgps/gps/ephemeris | insgps_msgs/GpsEphemeris | gps_parser | LATCHED |
+| /insgps/gps/ephemeris/kepler | insgps_msgs/KeplerEphemeris (Galileo, BeiDou) | gps_parser | LATCHED |
+| /insgps/gps/ephemeris/glonass | insgps_msgs/GlonassEphemeris | gps_parser | LATCHED |
 | /insgps/gps/heading | insgps_msgs/DualAntennaHeading | gps_parser | EVENTS |
 | /insgps/gps/remote/fix | sensor_msgs/NavSatFix (the receiver's own) | gps_parser | EVENTS |
 | /insgps/ins/state | insgps_msgs/InsState (64 Hz) | mechanization | SENSOR |
@@ -26,6 +28,8 @@ RAW_IMU = "/insgps/imu/raw"
 REMOTE_OBS = "/insgps/gps/remote/observations"
 MASTER_OBS = "/insgps/gps/master/observations"
 EPHEMERIS = "/insgps/gps/ephemeris"
+KEPLER_EPHEMERIS = "/insgps/gps/ephemeris/kepler"
+GLONASS_EPHEMERIS = "/insgps/gps/ephemeris/glonass"
 HEADING = "/insgps/gps/heading"
 RECEIVER_FIX = "/insgps/gps/remote/fix"
 INS_STATE = "/insgps/ins/state"
@@ -43,6 +47,8 @@ TYPES = {
     REMOTE_OBS: "insgps_msgs/msg/ObservationEpoch",
     MASTER_OBS: "insgps_msgs/msg/ObservationEpoch",
     EPHEMERIS: "insgps_msgs/msg/GpsEphemeris",
+    KEPLER_EPHEMERIS: "insgps_msgs/msg/KeplerEphemeris",
+    GLONASS_EPHEMERIS: "insgps_msgs/msg/GlonassEphemeris",
     HEADING: "insgps_msgs/msg/DualAntennaHeading",
     RECEIVER_FIX: "sensor_msgs/msg/NavSatFix",
     INS_STATE: "insgps_msgs/msg/InsState",

@@ -11,6 +11,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SatelliteObservation.msg"
   "msg/ObservationEpoch.msg"
   "msg/GpsEphemeris.msg"
+  "msg/KeplerEphemeris.msg"
+  "msg/GlonassEphemeris.msg"
   "msg/DualAntennaHeading.msg"
   "msg/InsState.msg"
   "msg/FilterCorrection.msg"

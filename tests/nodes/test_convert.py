@@ -93,3 +93,40 @@ def test_heading_round_trip() -> None:
     back = convert.dual_antenna_heading_core(_through_cdr(convert.dual_antenna_heading(h, LEAP)))
     assert back.heading_rad == 1.2 and math.isnan(back.pitch_rad) and back.carrier_fixed
     assert back.heading_sigma_rad == 0.01 and back.baseline_enu_m == (1.0, 1.1, 0.0)
+
+
+def test_every_systems_ephemeris_round_trips_through_its_message(shared_data: Path) -> None:
+    """Galileo I/NAV and F/NAV, BeiDou (KeplerEphemeris) and GLONASS (GlonassEphemeris) of real
+    navigation files through CDR and back: equal to what was read; GPS stays GpsEphemeris."""
+    from insgps_ros.io.rinex import read_nav_file
+
+    static = read_nav_file(shared_data / "static_pair" / "base.nav")
+    mixed = read_nav_file(shared_data / "rinex" / "BRDM00DLR_R_20130010000_01D_MN.rnx")
+    sets = [*static.all_ephemerides, *static.galileo_fnav, *mixed.all_ephemerides]
+    seen: dict[str, int] = {}
+    for eph in sets:
+        msg = convert.ephemeris_message(eph, T0, LEAP)
+        kind = type(msg).__name__
+        back = _through_cdr(msg)
+        if kind == "GpsEphemeris":
+            assert eph.system is GnssSystem.GPS
+            core = convert.gps_ephemeris_core(back)
+        elif kind == "KeplerEphemeris":
+            core = convert.kepler_ephemeris_core(back)
+        else:
+            core = convert.glonass_ephemeris_core(back)
+        assert core == eph, (kind, eph)
+        label = f"{kind}:{eph.system.name}:{getattr(eph, 'nav_message', '')}"
+        seen[label] = seen.get(label, 0) + 1
+    assert {"KeplerEphemeris:GALILEO:", "KeplerEphemeris:GALILEO:F/NAV", "KeplerEphemeris:BEIDOU:",
+            "GlonassEphemeris:GLONASS:", "GpsEphemeris:GPS:"} <= set(seen), seen
+
+
+def test_kepler_message_refuses_gps_and_unknown_systems(shared_data: Path) -> None:
+    eph = load_gps_ephemerides(shared_data / "static_pair" / "base.nav")[0]
+    with pytest.raises(ValueError, match="GpsEphemeris"):
+        convert.kepler_ephemeris(eph, T0, LEAP)
+    msg = convert.kepler_ephemeris(dataclasses.replace(eph, system=GnssSystem.GALILEO), T0, LEAP)
+    msg.system = int(GnssSystem.QZSS)
+    with pytest.raises(ValueError, match="QZSS"):
+        convert.kepler_ephemeris_core(msg)

@@ -54,7 +54,7 @@ from insgps_ros.nav.filter.process import (
     ProcessOptions,
 )
 from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord
-from insgps_ros.nav.gnss.types import GpsEphemeris, ObservationEpoch
+from insgps_ros.nav.gnss.types import Ephemeris, ObservationEpoch
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.live.rows import RowBuilder
 from insgps_ros.nav.strapdown import StrapdownState
@@ -136,7 +136,7 @@ class LiveFilter:
         if self.gnss.master is None:
             self.gnss.master = []
 
-    def add_ephemeris(self, eph: GpsEphemeris) -> None:
+    def add_ephemeris(self, eph: Ephemeris) -> None:
         self.gnss.store.add(eph)
 
     def add_heading(self, heading: HeadingObservation) -> None:
