@@ -155,7 +155,8 @@ def run() -> dict[str, object]:
         "samples_lost_report": int(m.group(1)) if m else None,
         "samples_lost_per_minute_max": max((s["lost"] for s in per_minute_samples), default=None),
         "rss_slope_mb_per_hour": slope,
-        "rss_mb_last_minute": table[-1]["rss_mb"] if table else {},
+        # the last minute that sampled the nodes (in the final one the launcher may be stopping them)
+        "rss_mb_last_minute": next((r["rss_mb"] for r in reversed(table) if r["rss_mb"]), {}),
         "latency_ms_p99_first_third_median": round(float(np.median(p99[:third])), 2) if p99 else None,
         "latency_ms_p99_last_third_median": round(float(np.median(p99[-third:])), 2) if p99 else None,
         "cpu_percent_graph_5_nodes_median": (
