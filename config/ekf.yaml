@@ -9,7 +9,13 @@ ekf:
     accel_noise_ug_per_rthz: 60.0
     # residual sensor errors after compensation (§3.2.3: 10 deg/h, 1 mg) as first-order Gauss-Markov
     gyro_drift_sigma_dph: 10.0
-    gyro_drift_time_constant_s: 1800.0
+    # Correlation time, s. The residual drift is a run-to-run constant plus the bias instability, whose
+    # short-term change Table 2.2 bounds (< 0.005 deg/s over 100 s); the MotionPak's bias instability
+    # (7 deg/h, correlation ~300 s, config/imu_sim.yaml) sets how fast the drift moves. One first-order
+    # Gauss-Markov state with the full 10 deg/h sigma has the same driving noise q = 2 sigma^2 / tau
+    # when tau = 300 s * (10 / 7)^2 = 612 s -> 600 s (drift change over 100 s: 5.5 deg/h). 1800 s made
+    # the filter believe the drift 3x steadier than it is (van #2 NEES 83 % inside the 95 % band).
+    gyro_drift_time_constant_s: 600.0
     accel_bias_sigma_mg: 2.0                 # the shipped calibration leaves 1.2-2.3 mg (bench_filter tilt_floor)
     accel_bias_time_constant_s: 1800.0
     # receiver clock (single-receiver mode), TCXO: white frequency h0 and random-walk frequency h-2

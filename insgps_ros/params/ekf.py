@@ -37,7 +37,14 @@ FILTER_SPECS: tuple[ParamSpec, ...] = (
     _f("gyro_noise_dps_per_rthz", "deg/s/sqrt(Hz)", "gyro white noise density", 0.0, 10.0),
     _f("accel_noise_ug_per_rthz", "ug/sqrt(Hz)", "accelerometer white noise density", 0.0, 1e5),
     _f("gyro_drift_sigma_dph", "deg/h", "residual gyro drift, Gauss-Markov sigma", 0.0, 1e5),
-    _f("gyro_drift_time_constant_s", "s", "residual gyro drift correlation time", 1.0, 1e7),
+    _f(
+        "gyro_drift_time_constant_s",
+        "s",
+        "residual gyro drift correlation time (first-order Gauss-Markov; sets the driving noise "
+        "2 sigma^2 / tau, i.e. how fast the bias instability moves; ekf.yaml derives it)",
+        1.0,
+        1e7,
+    ),
     _f("accel_bias_sigma_mg", "mg", "residual accelerometer bias, Gauss-Markov sigma", 0.0, 1e3),
     _f("accel_bias_time_constant_s", "s", "residual accelerometer bias correlation time", 1.0, 1e7),
     _f("clock_h0_s", "s", "receiver clock white frequency noise h0", 0.0, 1e-15),

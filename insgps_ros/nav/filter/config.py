@@ -40,7 +40,7 @@ class FilterConfig:
     accel_noise_mps2_per_rthz: float = 60e-6 * _G0
     # residual sensor errors after compensation (Gauss-Markov: stationary sigma, correlation time)
     gyro_drift_sigma_radps: float = 10.0 * _D2R / 3600.0
-    gyro_drift_time_constant_s: float = 1800.0
+    gyro_drift_time_constant_s: float = 600.0  # config/ekf.yaml: driving noise of the bias instability
     accel_bias_sigma_mps2: float = 1e-3 * _G0
     accel_bias_time_constant_s: float = 1800.0
     # receiver clock as range (single-receiver mode): white frequency and random-walk frequency
