@@ -16,7 +16,8 @@ orbits of static_pair/base.nav), with faults injected into the observables by
 - a 50 m pseudorange blunder on one satellite: rejected by the innovation gate, no effect;
 - one satellite's broadcast clock 150 m off while flagged healthy (the filter's ephemeris store is
   given it, the simulated receivers use the true one): the DDs cancel it (what DGPS is for), the
-  single-receiver updates during the base loss reject it;
+  single-receiver updates during the base loss reject it (the first one by Baarda's w-test: its
+  receiver clock is fresh, see nav/filter/kalman.py);
 - the reference satellite (the highest) removed from both receivers for good (it sets): the DDs go
   on with another reference, no jump.
 
@@ -198,21 +199,26 @@ def test_few_satellites_base_loss_blunder_reference_set(run: dict) -> None:  # t
           f"{sorted(after)}, max step {set_z} sigma")
 
 
-BUG = (
-    "filter bug found here, not fixed: when the base is lost, the first single-receiver update "
-    "accepts a satellite whose broadcast clock is 150 m off (healthy flag): the fresh receiver-clock "
-    "state absorbs it; the position moves ~7 m with a 0.5 m sigma and every later single-receiver "
-    "row is gated out until DGPS returns"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=BUG)
 def test_bad_ephemeris_in_single_receiver_mode_is_rejected(run: dict) -> None:  # type: ignore[type-arg]
+    """The first single-receiver update after the base is lost has a fresh receiver-clock state
+    (100 m prior) in which a 150 m satellite-clock error hides from the row gate; the w-test of that
+    update (kalman.py, 1b) finds it. Before the fix the update accepted it and the position moved
+    ~7 m with a 0.5 m sigma, after which every single-receiver row was gated out."""
     err, sig, t = run["err"], run["sig"], run["t_s"]
     bad = f"G{run['bad']:02d}"
     epoch = run["epoch"]
     spp = [u for q in run["results"] if q.kind == "gnss" and BASE_LOST[0] <= (q.gps_ns - epoch) / 1e9
            < BASE_LOST[1] for u in q.updates if u.kind == "pseudorange"]
     assert spp and not any(bad in x for u in spp for x in u.labels)
+    assert bad in spp[0].rejected_sources, spp[0].rejected_sources   # found by the first update
+    # the other satellites keep being used: single-receiver updates all through the loss
+    assert sum(bool(u.labels) for u in spp) > 0.8 * len(spp), [len(u.labels) for u in spp]
+    # what the base loss moved, against the sigma (the DGPS error at the loss is the start: here
+    # about 1.6 m East with a 0.5 m sigma, from the DD multipath, not the fault), and absolutely
     lost = (t > BASE_LOST[0]) & (t < BASE_LOST[1])
-    assert np.all(np.abs(err[lost]) < 3.0 * sig[lost])
+    moved = np.abs(err[lost] - err[_at(run, BASE_LOST[0])])
+    assert np.all(moved < 3.0 * sig[lost]), np.max(moved / sig[lost], axis=0)
+    assert np.all(np.hypot(err[lost, 0], err[lost, 1]) < 2.5), np.max(np.hypot(err[lost, 0], err[lost, 1]))
+    print(f"\n150 m clock error on {bad}: rejected by the first single-receiver update's w-test; "
+          f"{sum(bool(u.labels) for u in spp)}/{len(spp)} updates used; moved / sigma max "
+          f"{np.round(np.max(moved / sig[lost], axis=0), 2).tolist()}")

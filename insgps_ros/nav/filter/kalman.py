@@ -10,6 +10,13 @@ is the effect on the rows of a unit blunder of source s (satellite s). Gate, per
    correlated multipath as if it were white), the gate uses the epoch's own noise instead
    (``r_gate``): the inflation is about what many epochs together are worth, not about how far
    one epoch may spread, and an inflated gate would let 20 m reflections through;
+1b. for a set flagged ``w_test`` (the undifferenced pseudoranges and range rates of the first
+   single-receiver epoch after a mode switch or a receiver-clock reset) also Baarda's w-test below
+   on every source: the fresh clock state has a loose prior (100 m) common to all rows, so the
+   row test of 1. sees S_ii dominated by the clock and passes a 150 m satellite-clock error, which
+   the update would then share out between clock and position. w_s uses the full S, so the common
+   mode is taken out and the blunder stands out against the rows' own noise. It needs three
+   sources at least (with two, a common-mode nuisance makes both w equal: not identifiable);
 2. when a row fails, the blunder is attributed to one source with Baarda's w-test,
    w_s = f_s^T S^-1 z / sqrt(f_s^T S^-1 f_s), the largest |w_s| wins; that source is removed by
    projecting the rows onto the complement of f_s (for a satellite: its DD row is dropped; for
@@ -53,6 +60,9 @@ class MeasurementSet:
     faults: FloatArray | None = None  # (rows, sources)
     sources: tuple[str, ...] = ()
     r_gate: FloatArray | None = None  # the epoch's own noise for the gate when R is inflated
+    # also gate on Baarda's w of every source (module docstring, 1b): the rows share a loosely known
+    # state (a freshly reset receiver clock) in which one source's blunder hides from the row test
+    w_test: bool = False
 
     def __post_init__(self) -> None:
         n = len(self.z)
@@ -84,6 +94,7 @@ class MeasurementSet:
             faults,
             tuple(self.sources[i] for i in keep_sources),
             None if self.r_gate is None else t @ self.r_gate @ t.T,
+            self.w_test,
         )
 
 
@@ -143,6 +154,17 @@ def _without_source(m: MeasurementSet, s: int) -> MeasurementSet | None:
     return m.project(t, labels, keep)
 
 
+def _w_statistics(s: FloatArray, z: FloatArray, faults: FloatArray) -> FloatArray:
+    """|w_s| = |f_s^T S^-1 z| / sqrt(f_s^T S^-1 f_s) for every source s (Baarda's w-test)."""
+    sinv_z = np.linalg.solve(s, z)
+    sinv_f = np.linalg.solve(s, faults)
+    num = faults.T @ sinv_z
+    den = np.einsum("ij,ij->j", faults, sinv_f)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w: FloatArray = np.where(den > 0.0, np.abs(num) / np.sqrt(den), 0.0)
+    return w
+
+
 def gate(
     p: FloatArray, m: MeasurementSet, k_sigma: float, max_rejected: int = 1000
 ) -> tuple[MeasurementSet | None, list[str], list[str]]:
@@ -158,16 +180,16 @@ def gate(
             return None, rejected_sources, [*rejected_rows, *cur.labels]
         s = innovation_covariance(p, cur, for_gate=True)
         norm = cur.z / np.sqrt(np.diag(s))
-        fails = np.abs(norm) > k_sigma
-        if not np.any(fails):
+        fails = bool(np.any(np.abs(norm) > k_sigma))
+        w: FloatArray | None = None
+        if cur.w_test and cur.faults is not None and cur.faults.shape[1] >= 3:
+            w = _w_statistics(s, cur.z, cur.faults)
+            fails = fails or bool(np.max(w) > k_sigma)
+        if not fails:
             return cur, rejected_sources, rejected_rows
         if cur.faults is not None and cur.faults.shape[1] > 0:
-            sinv_z = np.linalg.solve(s, cur.z)
-            sinv_f = np.linalg.solve(s, cur.faults)
-            num = cur.faults.T @ sinv_z
-            den = np.einsum("ij,ij->j", cur.faults, sinv_f)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                w = np.where(den > 0.0, np.abs(num) / np.sqrt(den), 0.0)
+            if w is None:
+                w = _w_statistics(s, cur.z, cur.faults)
             worst = int(np.argmax(w))
             rejected_sources.append(cur.sources[worst])
             before = set(cur.labels)

@@ -393,6 +393,9 @@ class ForwardPass:
         self.gsf_dv = np.zeros(3)
         self.gsf_dt = 0.0
         self.clock_initialized = False
+        # the next undifferenced update is the first after a mode switch or clock reset: its
+        # receiver clock is loosely known, so it is gated with the w-test too (kalman.py, 1b)
+        self.undifferenced_w_test = True
         self.aligned_at_start = False
         # second pass: stop once the state agrees with the first pass after its alignment
         self.splice_target: PassResult | None = None
@@ -892,6 +895,7 @@ class ForwardPass:
         if ep.dd is not None:
             positioning = "ins-dgps"
             self.stats["epochs: DGPS"] += 1
+            self.undifferenced_w_test = True
         elif ep.undiff is not None:
             self._init_clock(ep.undiff)
             positioning = "ins-spp"
@@ -910,21 +914,23 @@ class ForwardPass:
                     sets.append(rr)
             elif ep.undiff is not None and self.gnss is not None:
                 sol = self.gnss.solver
-                sets.extend(
-                    meas.undifferenced(
-                        ep.undiff,
-                        a,
-                        eng.clock_m,
-                        eng.clock_drift_mps,
-                        cfg,
-                        self.gnss.undifferenced,
-                        t,
-                        sol.pseudorange_sigma_floor_m,
-                        sol.pseudorange_sigma_elevation_m,
-                        sol.range_rate_sigma_floor_mps,
-                        sol.range_rate_sigma_elevation_mps,
-                    )
+                undiff = meas.undifferenced(
+                    ep.undiff,
+                    a,
+                    eng.clock_m,
+                    eng.clock_drift_mps,
+                    cfg,
+                    self.gnss.undifferenced,
+                    t,
+                    sol.pseudorange_sigma_floor_m,
+                    sol.pseudorange_sigma_elevation_m,
+                    sol.range_rate_sigma_floor_mps,
+                    sol.range_rate_sigma_elevation_mps,
                 )
+                if self.undifferenced_w_test:
+                    undiff = [replace(m, w_test=True) for m in undiff]
+                    self.stats["single receiver: w-tested epochs (mode switch, clock reset)"] += 1
+                sets.extend(undiff)
             elif ep.fix is not None:
                 sets.append(meas.position(a, ep.fix.pos_e, ep.fix.pos_cov_e, cfg, t))
                 if ep.fix.vel_e is not None and ep.fix.vel_cov_e is not None:
@@ -942,7 +948,9 @@ class ForwardPass:
             self._gsf_step(ep)
         if ep.fix is not None and ep.fix.vel_e is None and self.gsf is None:
             self._last_fix = ep.fix
-        self._epoch(t, "gnss", build, ep.num_sats, positioning)
+        out = self._epoch(t, "gnss", build, ep.num_sats, positioning)
+        if any(r.kind == "pseudorange" and r.accepted_rows for r in out):
+            self.undifferenced_w_test = False
         if heading is not None:
             self.stats["epochs: heading"] += 1
             self._check_heading_alignment(heading.gps_ns)
@@ -960,6 +968,7 @@ class ForwardPass:
             eng.clock_m = clock
             eng.clock_drift_mps = meas.clock_drift_from_range_rates(ue, a)
             eng.reset_states([ix.CLOCK, ix.CLOCK_DRIFT], np.array([100.0**2, 10.0**2]))
+            self.undifferenced_w_test = True
             self.clock_initialized = True
             self.stats["clock (re)initialized"] += 1
 

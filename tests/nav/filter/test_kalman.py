@@ -91,3 +91,47 @@ def test_update_many_equals_sequential_updates() -> None:
     np.testing.assert_allclose(p_joint, p2, atol=1e-12)
     np.testing.assert_allclose(dx, dx1 + dx2, atol=1e-12)
     assert [r.kind for r in res] == ["dd_pseudorange", "dd_range_rate"]
+
+
+def _undifferenced_set(
+    n_sats: int, blunder: dict[int, float], rng: np.random.Generator, w_test: bool
+) -> tuple[kalman.MeasurementSet, np.ndarray]:
+    """Undifferenced pseudoranges of a 3-state position + receiver clock problem, the clock just
+    reset (100 m prior, as process.py does on a mode switch), 3 m noise; blunders per satellite."""
+    p = np.diag([0.5**2, 0.5**2, 0.5**2, 100.0**2])
+    u = rng.normal(size=(n_sats, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    h = np.hstack([u, np.ones((n_sats, 1))])
+    z = rng.normal(0.0, 3.0, n_sats) + h @ rng.normal(0.0, np.sqrt(np.diag(p)))
+    for s, b in blunder.items():
+        z[s] += b
+    labels = tuple(f"G{j:02d}" for j in range(n_sats))
+    return kalman.MeasurementSet("pseudorange", 0, z, h, np.eye(n_sats) * 9.0, labels, np.eye(n_sats), labels,
+                                 w_test=w_test), p
+
+
+def test_a_satellite_clock_error_hidden_in_a_fresh_receiver_clock_is_found_by_the_w_test() -> None:
+    """150 m on one satellite against a clock known to 100 m: every row passes the row test of
+    eq. 5.20 (S_ii is dominated by the clock), the w-test of the full S finds the satellite."""
+    hits = 0
+    for seed in range(20):
+        m, p = _undifferenced_set(6, {2: 150.0}, np.random.default_rng(seed), w_test=False)
+        blind = kalman.update(p, m, 3.0, max_rejected=2)[2]
+        m_w, _ = _undifferenced_set(6, {2: 150.0}, np.random.default_rng(seed), w_test=True)
+        dx, _, res = kalman.update(p, m_w, 3.0, max_rejected=2)
+        hits += not blind.rejected_sources
+        assert res.rejected_sources == ["G02"], (seed, res.rejected_sources)
+        assert res.accepted_rows == 5
+        assert np.linalg.norm(dx[:3]) < 3.0  # the position not dragged by the bad satellite
+    assert hits >= 15  # the row test alone is blind to it (the bug the w-test fixes)
+
+
+def test_the_w_test_passes_clean_data_and_needs_three_sources() -> None:
+    false_alarms = 0
+    for seed in range(200):
+        m, p = _undifferenced_set(6, {}, np.random.default_rng(seed), w_test=True)
+        false_alarms += bool(kalman.update(p, m, 3.0, max_rejected=2)[2].rejected_sources)
+    assert false_alarms <= 4  # 3 sigma on 6 sources: ~1.6 % expected
+    m, p = _undifferenced_set(2, {1: 150.0}, np.random.default_rng(0), w_test=True)
+    res = kalman.update(p, m, 3.0, max_rejected=2)[2]
+    assert res.accepted_rows == 2  # two sources with a common-mode clock: not identifiable, not guessed
