@@ -136,14 +136,17 @@ def make_run(**overrides: object) -> Run:
     iono = KlobucharCoefficients.from_sequence([0.0] * 8)
     gnss = sc.simulate_gnss(cfg, traj, store, iono, sim_config(cfg))
     s = load_gnss_settings()
-    dd = dataclasses.replace(
-        s.dd,
-        pseudorange_sigma_floor_m=cfg.code_sigma_floor_m,
-        pseudorange_sigma_elevation_m=cfg.code_sigma_elevation_m,
-        range_rate_sigma_floor_mps=cfg.doppler_sigma_floor_mps,
-        range_rate_sigma_elevation_mps=cfg.doppler_sigma_elevation_mps,
-    )
-    settings = dataclasses.replace(s, dd=dd)
+    # the processing's code and Doppler sigmas are the simulated receivers' (one value each, the
+    # scenario's): the DD sigmas and the single-receiver (solver) ones alike
+    receiver_sigmas = {
+        "pseudorange_sigma_floor_m": cfg.code_sigma_floor_m,
+        "pseudorange_sigma_elevation_m": cfg.code_sigma_elevation_m,
+        "range_rate_sigma_floor_mps": cfg.doppler_sigma_floor_mps,
+        "range_rate_sigma_elevation_mps": cfg.doppler_sigma_elevation_mps,
+    }
+    dd = dataclasses.replace(s.dd, **receiver_sigmas)  # type: ignore[arg-type]
+    solver = dataclasses.replace(s.solver, **receiver_sigmas)  # type: ignore[arg-type]
+    settings = dataclasses.replace(s, dd=dd, solver=solver)
     ud = meas.UndifferencedSettings(
         s.solver.signal, s.solver.elevation_mask_rad, s.solver.atmosphere, s.solver.tropo_mapping, iono
     )
