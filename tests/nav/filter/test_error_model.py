@@ -8,6 +8,8 @@ with Phi dx0. Also: the compiled propagation equals the numpy reference; Q is sy
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -51,7 +53,10 @@ def test_linear_model_matches_nonlinear_strapdown(
     drive: tuple[tr.TruthSamples, np.ndarray, np.ndarray], seconds: float
 ) -> None:
     truth, omega, f = drive
-    cfg = FilterConfig()
+    # the perturbation below holds the gyro and accelerometer errors constant: so does the model
+    # here (Gauss-Markov time constants far beyond the test; the fast path with the decay is
+    # compared with the reference model below)
+    cfg = dataclasses.replace(FilterConfig(), gyro_drift_time_constant_s=1e9, accel_bias_time_constant_s=1e9)
     n = int(seconds * 64)
     start = sd.StrapdownState(int(truth.gps_ns[0]), truth.pos_e[0], truth.vel_e[0], truth.q_e_b[0])
     _, true_hist = sd.integrate(start, omega[:n], f[:n], DT_NS)
@@ -66,7 +71,6 @@ def test_linear_model_matches_nonlinear_strapdown(
     )
     pos_start = np.vstack([start.pos_e[None], true_hist.pos_e[:-1]])
     q_start = np.vstack([start.q_e_b[None], true_hist.q_e_b[:-1]])
-    # gyro/accel errors as constants (the Gauss-Markov decay over the test is part of the model)
     phi, _ = error_model_fast.propagate(pos_start, q_start, f[:n], np.full(n, DT_NS / 1e9), cfg)
     predicted = phi @ dx0
     actual = _error(pert_hist, true_hist, n - 1)
