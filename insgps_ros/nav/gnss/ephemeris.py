@@ -54,6 +54,10 @@ ORBIT_CONSTANTS = {
     "C": (BDS_MU_M3PS2, BDS_OMEGA_E_RADPS, -4.442807309e-10),
 }
 HALF_WEEK_S = SECONDS_PER_WEEK / 2
+# EphemerisStore's select cache stays this far inside its validity interval (float rounding of
+# t - toe in seconds is ~1e-12 s; a query this close to a boundary is scanned)
+_CACHE_GUARD_NS = 1_000
+_WEEK_NS = SECONDS_PER_WEEK * NS_PER_S
 # a GLONASS state vector farther from the geocentre than any GNSS orbit, or inside the Earth,
 # is a corrupt record (GLONASS orbits: 25 500 km)
 GLONASS_RADIUS_RANGE_M = (1.0e7, 5.0e7)
@@ -305,6 +309,9 @@ class EphemerisStore:
     def __init__(self, policy: SelectionPolicy, ephemerides: Iterable[Ephemeris] = ()) -> None:
         self.policy = policy
         self._by_prn: dict[tuple[GnssSystem, int], list[Ephemeris]] = {}
+        # select() per satellite and signal band: (from, to, choice), the choice valid for
+        # from < t < to (GPS ns)
+        self._selected: dict[tuple[GnssSystem, int, str], tuple[int, int, Ephemeris | None]] = {}
         self.rejected: Counter[str] = Counter()
         for eph in ephemerides:
             self.add(eph)
@@ -338,6 +345,8 @@ class EphemerisStore:
                 return False
         sets.append(eph)
         sets.sort(key=lambda x: (x.toe_gps_ns, x.transmission_tow_s))
+        for key in [k for k in self._selected if k[:2] == (eph.system, eph.prn)]:
+            del self._selected[key]
         return True
 
     @property
@@ -365,8 +374,64 @@ class EphemerisStore:
         (F/NAV for E5a, band 5; I/NAV for every other band and when ``signal`` is None), the other
         message's sets where none of those is valid; F/NAV never for E5b (band 7: its group delay
         is not in F/NAV). Apply :func:`for_signal` to the set returned.
+
+        The choice is piecewise constant in time: it is cached per (system, PRN, signal band) with
+        the open interval of GPS time over which it cannot change (:meth:`_validity`), so the
+        per-epoch calls of the solvers and the filter do not scan the satellite's sets again. Every
+        system (GPS, Galileo, BeiDou in its own time scale, GLONASS tb) goes through the same
+        ``time_from_toe_s``, so the interval is exact for each; ``add`` drops the satellite's entries.
         """
         band = (signal or "1")[:1]
+        key = (system, prn, band)
+        hit = self._selected.get(key)
+        if hit is not None and hit[0] < gps_ns < hit[1]:
+            return hit[2]
+        best = self._select_scan(prn, gps_ns, system, band)
+        window = self._validity(system, prn, gps_ns, best)
+        if window is not None:
+            self._selected[key] = (window[0], window[1], best)
+        return best
+
+    def _validity(
+        self, system: GnssSystem, prn: int, gps_ns: int, best: Ephemeris | None
+    ) -> tuple[int, int] | None:
+        """The open interval of GPS ns around ``gps_ns`` in which :meth:`_select_scan` keeps
+        returning ``best`` (None when ``gps_ns`` is on a boundary).
+
+        Between two consecutive breakpoints every set's t - toe (folded) is linear in t with a fixed
+        sign, so its candidacy (fit interval, transmitted yet) is fixed, and |t - toe| of two sets
+        can only cross at the midpoint of their toes (the I/NAV-F/NAV preference and the health
+        and band filters do not depend on t). Breakpoints per set: toe, toe +- (fit/2 + margin),
+        the transmission time (real-time policy), toe +- half a week (the fold); and the midpoints
+        between the chosen set's toe and every other's. The interval is shrunk by
+        ``_CACHE_GUARD_NS`` on both sides, far more than the float rounding of t - toe in seconds.
+        """
+        points: list[int] = []
+        best_centre: int | None = None
+        centres: list[int] = []
+        for eph in self._by_prn.get((system, prn), []):
+            toe = eph.toe_gps_ns
+            raw_s = (gps_ns - toe) / NS_PER_S
+            # t - toe after the fold of time_from_toe_s is (t - centre) near gps_ns
+            centre = toe + (_WEEK_NS if raw_s > HALF_WEEK_S else -_WEEK_NS if raw_s < -HALF_WEEK_S else 0)
+            half_fit = round((eph.fit_interval_h * 1800.0 + self.policy.fit_margin_s) * NS_PER_S)
+            points += [centre, centre - half_fit, centre + half_fit, toe - _WEEK_NS // 2, toe + _WEEK_NS // 2]
+            if self.policy.realtime and eph.transmission_tow_s >= 0.0:
+                tx_from_toe_s = _fold_half_week(eph.transmission_tow_s - eph.toe_s)
+                points.append(centre + round(tx_from_toe_s * NS_PER_S))
+            centres.append(centre)
+            if eph is best:
+                best_centre = centre
+        if best_centre is not None:
+            points += [(best_centre + c) // 2 for c in centres if c != best_centre]
+        below = [q for q in points if q <= gps_ns]
+        above = [q for q in points if q >= gps_ns]
+        lo = (max(below) if below else gps_ns - _WEEK_NS) + _CACHE_GUARD_NS
+        hi = (min(above) if above else gps_ns + _WEEK_NS) - _CACHE_GUARD_NS
+        return (lo, hi) if lo < gps_ns < hi else None
+
+    def _select_scan(self, prn: int, gps_ns: int, system: GnssSystem, band: str) -> Ephemeris | None:
+        """:meth:`select` without the cache: a scan over the satellite's data sets."""
         prefer_fnav = system is GnssSystem.GALILEO and band == "5"
         best: Ephemeris | None = None
         best_key: tuple[bool, float, float] | None = None
