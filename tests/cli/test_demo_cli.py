@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from insgps_ros.cli import demo
+from insgps_ros.nodes import msgcheck
 
 
 def test_demo_runs_all_steps(ros_domain_env: dict[str, str], shared_data: Path, tmp_path: Path) -> None:
@@ -21,7 +22,8 @@ def test_demo_runs_all_steps(ros_domain_env: dict[str, str], shared_data: Path, 
         env=ros_domain_env, capture_output=True, text=True, timeout=300)
     log = result.stdout + result.stderr
     assert result.returncode == 0, log
-    assert "8 of 8 custom messages crossed between processes intact" in log
+    n = len(msgcheck.MESSAGE_NAMES)  # every message of insgps_msgs
+    assert f"{n} of {n} custom messages crossed between processes intact" in log
     rms = re.search(r"DGPS vs the simulated truth over 10 epochs: horizontal RMS ([\d.]+) m, "
                     r"vertical RMS ([\d.]+) m", log)
     assert rms is not None, log
@@ -53,3 +55,9 @@ def test_missing_nav_is_incomplete_not_passed(tmp_path: Path, monkeypatch: pytes
     monkeypatch.setattr(demo, "gnss_step", lambda work, nav, seconds: demo.FAILED)
     assert demo.run(args) == 1
     assert "demo FAILED: gnss" in caplog.text
+
+
+def test_message_check_covers_every_message() -> None:
+    """The DDS check (the demo's first step) sends one of each message that msg_defs defines."""
+    defined = {p.stem for p in (Path(__file__).parents[2] / "msg_defs" / "insgps_msgs" / "msg").glob("*.msg")}
+    assert defined and set(msgcheck.MESSAGE_NAMES) == defined
