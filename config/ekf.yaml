@@ -84,3 +84,7 @@ ekf:
     live_reinit_wait_s: 3.0           # a restarted ekf takes the running INS's state if one arrives in this, s
     live_config_dir: ""               # gnss.yaml, mechanization.yaml, imu_sampler.yaml from here ('': shipped)
     fix_frame_id: "base_link"         # NavSatFix of the IMU point
+    # SCHED_FIFO below imu_sampler's and mechanization's 20 (insgps_ros/params/realtime.py): in the normal
+    # class a loaded machine (load 7-20 on 2 cores) let the ekf lag 50 s, past the mechanization's history_s
+    realtime_priority: 10
+    realtime_max_burst_s: 30.0        # runaway guard (RLIMIT_RTTIME); the initialization's catch-up batch is one burst, s

@@ -60,7 +60,7 @@ from insgps_ros.params.files import config_path
 log = logging.getLogger("insgps.run")
 NODES = ("timebase", "imu_sampler", "gps_parser", "mechanization", "ekf")
 REPLAY_NODES = ("mechanization", "ekf")
-REALTIME_NODES = ("imu_sampler", "mechanization")   # the nodes with params/realtime.py's keys
+REALTIME_NODES = ("imu_sampler", "mechanization", "ekf")   # the nodes with params/realtime.py's keys
 BEHIND_WARN_S = 2.0   # a replay whose nodes finish this long after the player did not keep up
 SIM_FILES = ("simulation.yaml", "receiver_sim.yaml", "gnss_sim.yaml", "imu_sim.yaml", "gnss.yaml")
 

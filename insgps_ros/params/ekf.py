@@ -19,6 +19,7 @@ import numpy as np
 from insgps_ros.nav.alignment import AlignmentConfig
 from insgps_ros.nav.filter.config import SPEED_OF_LIGHT_MPS, FilterConfig
 from insgps_ros.params.files import config_path
+from insgps_ros.params.realtime import REALTIME_SPECS
 from insgps_ros.params.spec import Params, ParamSpec, build_nav, load_node
 from insgps_ros.params.units import D2R, STANDARD_GRAVITY_MPS2
 
@@ -164,6 +165,7 @@ LIVE_SPECS: tuple[ParamSpec, ...] = (
         "node: folder of gnss.yaml, mechanization.yaml, imu_sampler.yaml ('': the shipped config)",
     ),
     ParamSpec("fix_frame_id", str, "", "node: frame of the published NavSatFix (the IMU point)"),
+    *REALTIME_SPECS,
 )
 SPECS: tuple[ParamSpec, ...] = FILTER_SPECS + ALIGNMENT_SPECS + LIVE_SPECS
 

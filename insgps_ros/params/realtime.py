@@ -1,4 +1,7 @@
-"""Process settings of the latency-critical nodes (imu_sampler, mechanization), README "The daemon".
+"""Process settings of the latency-critical nodes (imu_sampler, mechanization) and of the ekf, README
+"The daemon". The ekf runs at a FIFO priority below the other two (config/ekf.yaml: 10 against 20):
+in the normal class a machine at load 7-20 on 2 cores let it lag 50 s behind the IMU, past the
+mechanization's ``history_s``, whose INS then refused its corrections and went free-inertial.
 
 ``realtime_priority``: 0 keeps the node in Linux's normal time-sharing class; 1..99 puts every
 thread of its process (the executor, the DAQ reader, the DDS receive threads) into SCHED_FIFO at

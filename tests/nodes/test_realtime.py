@@ -84,3 +84,19 @@ def test_the_environment_overrides_the_priority_and_bad_values_are_refused(
         monkeypatch.setenv(realtime.REALTIME_PRIORITY_ENV, bad)
         with pytest.raises(ConfigError, match=f"INSGPS_REALTIME_PRIORITY.*{said}"):
             realtime.priority_from_environment()
+
+
+def test_the_ekf_is_realtime_below_the_latency_path_and_the_environment_covers_it() -> None:
+    """In the normal class a loaded machine let the ekf lag past the mechanization's history_s
+    (its corrections refused): it runs at FIFO too, below the sampler and the mechanization so a
+    filter burst cannot delay a 64 Hz block, and INSGPS_REALTIME_PRIORITY reaches it."""
+    from insgps_ros.nodes.launch import REALTIME_NODES
+    from insgps_ros.params import ekf, imu_sampler, mechanization
+    from insgps_ros.params.files import config_path
+    from insgps_ros.params.spec import load_node
+
+    shipped = {m.NODE: m.load_params().integer("realtime_priority") for m in (ekf, mechanization)}
+    shipped["imu_sampler"] = load_node(config_path(imu_sampler.FILE), imu_sampler.NODE,
+                                       imu_sampler.SPECS).integer("realtime_priority")
+    assert 0 < shipped["ekf"] < min(shipped["imu_sampler"], shipped["mechanization"]), shipped
+    assert set(REALTIME_NODES) == {"imu_sampler", "mechanization", "ekf"}
