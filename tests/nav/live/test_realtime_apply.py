@@ -66,3 +66,38 @@ def test_apply_restarts_with_the_rates_of_the_row_holding_the_epoch() -> None:
     np.testing.assert_allclose(got.pos_e, want.pos_e, rtol=0, atol=1e-9)
     np.testing.assert_allclose(got.vel_e, want.vel_e, rtol=0, atol=1e-10)
     np.testing.assert_allclose(got.q_e_b, want.q_e_b, rtol=0, atol=1e-13)
+
+
+def test_a_correction_older_than_the_history_is_refused_counted_and_the_sigmas_grow_free_inertial() -> None:
+    """The ekf lagging more than ``history_s`` (the loaded machine of README "The daemon"): its
+    correction is refused and counted, the INS keeps integrating, reports free-inertial after
+    ``aided_timeout_s`` and its published position sigma grows row by row (honest, not frozen)."""
+    mech = load_mechanization()
+    channels, _ = load_channels()
+    cfg = ekf_params.load_ekf_settings().filter
+    ins = RealtimeIns(ImuCompensator(mech.design, mech.compensation, channels, mech.tolerance_ns), cfg,
+                      mech.strapdown, history_s=5.0, aided_timeout_s=1.0)
+    t, x = _turning_samples(14.0)
+    first = 4 * 640
+    for k in range(0, first, 64):
+        ins.add_samples(t[k : k + 64], x[k : k + 64], volts=False)
+    rows = ins.rows.rows()
+    pos = earth.geodetic_to_ecef(np.radians(51.0), np.radians(-114.0), 1100.0)
+    q = np.array([0.3, -0.5, 0.6, 0.55])
+    epoch = int(rows.gps_ns_end[-10])
+    old = Correction(1, epoch, pos, np.array([3.0, -2.0, 1.0]), q / np.linalg.norm(q), np.eye(17) * 1e-4,
+                     np.zeros(3), np.zeros(3))
+    assert ins.apply(old)
+    outputs = ins.outputs()
+    for k in range(first, len(t), 64):
+        ins.add_samples(t[k : k + 64], x[k : k + 64], volts=False)
+        outputs += ins.outputs()
+    assert ins.rows.start_ns > epoch                      # the epoch has left the 5 s history
+    assert not ins.apply(old)
+    assert ins.counts["corrections_too_old"] == 1 and ins.counts["corrections_applied"] == 1
+    assert ins.engine is not None                         # still integrating, free-inertial
+    outputs += ins.outputs()
+    assert outputs[-1].mode.name == "FREE_INERTIAL"
+    var = np.array([np.trace(o.covariance[:3, :3]) for o in outputs])
+    assert len(var) > 500
+    assert np.all(np.diff(var) >= 0.0) and var[-1] > 100.0 * var[0]
