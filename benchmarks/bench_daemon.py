@@ -40,6 +40,7 @@ from insgps_ros.nodes.domains import DomainLease, lease_domain
 DURATION_S = float(os.environ.get("INSGPS_BENCH_DAEMON_S", "240"))
 # INSGPS_BENCH_REALTIME_PRIORITY: run with this realtime_priority for the imu_sampler and the
 # mechanization (0: the normal time-sharing class) instead of the shipped config's
+# (the ekf keeps ekf.yaml's, FIFO 10: below theirs by design)
 _RT = os.environ.get("INSGPS_BENCH_REALTIME_PRIORITY")
 REALTIME_PRIORITY = int(_RT) if _RT else None
 NODES = ("timebase", "imu_sampler", "gps_parser", "mechanization", "ekf")
