@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from insgps_ros.nodes.domains import DomainLease, lease_domain
+from tests.faults.ros import GraphRun, run_faulted_graph
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED_DATA = ROOT.parent / "shared" / "data"
@@ -49,3 +50,19 @@ def ros_domain_env(ros_domain: Callable[[], int]) -> dict[str, str]:
                INSGPS_REALTIME_PRIORITY="0")
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env
+
+
+@pytest.fixture(scope="session")
+def faulted_graph(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
+    """The one shared ``insgps run --simulate --record`` with GPS faults in the simulated receivers
+    (tests/faults/ros.py): tests/nodes/test_graph.py and tests/faults/test_graph_gnss_faults.py assert
+    on it, so the graph runs once per session."""
+    if not (SHARED_DATA / "static_pair" / "base.nav").is_file():
+        pytest.skip(f"real broadcast ephemerides {SHARED_DATA}/static_pair/base.nav absent")
+    leases = [lease_domain(*TEST_DOMAINS), lease_domain(*TEST_DOMAINS)]
+    try:
+        return run_faulted_graph(tmp_path_factory.mktemp("faulted_graph"), leases[0].domain_id,
+                                 leases[1].domain_id)
+    finally:
+        for held in leases:
+            held.release()

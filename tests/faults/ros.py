@@ -1,10 +1,20 @@
-"""A listener on the test's ROS domain: counts messages per topic and keeps the latest diagnostics."""
+"""Helpers of the live-graph tests: a listener on the test's ROS domain (counts messages per topic,
+keeps the latest diagnostics), bags, config folders, and the one shared simulated graph run with GPS
+faults in its simulated receivers (tests/conftest.py's ``faulted_graph``)."""
 
 from __future__ import annotations
 
 import os
+import shutil
+import signal
+import subprocess
+import sys
 import threading
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 
 class Listener:
@@ -54,3 +64,133 @@ class Listener:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)  # type: ignore[attr-defined]
         self.thread.join(timeout=2.0)
+
+
+# --- shared by the live-graph tests (tests/nodes/test_graph.py, tests/faults/test_graph_*.py)
+
+
+def read_bag(bag: Path) -> dict[str, list[tuple[int, Any]]]:
+    """Every message of a bag, deserialized, by topic: (receive time ns, message)."""
+    from rosbags.rosbag2 import Reader
+
+    from insgps_ros.io.bags.typestore import typestore
+
+    store = typestore()
+    out: dict[str, list[tuple[int, Any]]] = {}
+    with Reader(bag) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, store.deserialize_cdr(raw, conn.msgtype)))
+    return out
+
+
+def edited_config(folder: Path, edits: dict[str, dict[str, object]]) -> Path:
+    """A copy of the shipped config folder in ``folder`` with ``{file: {key: value}}`` edited."""
+    from insgps_ros.nodes.launch import RunOptions, _copy_config
+
+    folder.mkdir(parents=True)
+    for f in _copy_config(RunOptions(), folder.parent / f"{folder.name}_shipped").iterdir():
+        shutil.copy(f, folder / f.name)
+    for name, values in edits.items():
+        doc = yaml.safe_load((folder / f"{name}.yaml").read_text())
+        doc[name]["ros__parameters"].update(values)
+        (folder / f"{name}.yaml").write_text(yaml.safe_dump(doc))
+    return folder
+
+
+def stop_launcher(launcher: subprocess.Popen[str]) -> None:
+    """Ctrl-C for a launcher still running (a failed assertion): SIGKILL would orphan its graph."""
+    if launcher.poll() is None:
+        launcher.send_signal(signal.SIGINT)
+        try:
+            launcher.wait(timeout=90)
+        except subprocess.TimeoutExpired:
+            launcher.kill()
+            launcher.wait()
+
+
+def node_logs(run_dir: Path, tail: int = 2500) -> str:
+    logs = sorted((run_dir / "logs").glob("*.log"))
+    return "".join(f"\n--- {p.name}\n{p.read_text()[-tail:]}" for p in logs)
+
+
+def graph_env(domain: int) -> dict[str, str]:
+    """As tests/conftest.py's ros_domain_env, for a domain leased by a wider-scoped fixture."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+FOREIGN = r"""
+import sys, time, rclpy
+from insgps_msgs.msg import RawImuBlock
+from insgps_ros.nodes import qos, topics
+rclpy.init(); n = rclpy.create_node("foreign")
+pub = n.create_publisher(RawImuBlock, topics.RAW_IMU, qos.RAW)
+m = RawImuBlock(); m.sequence = 987654321; m.num_samples = 0
+end = time.time() + float(sys.argv[1])
+while time.time() < end:
+    pub.publish(m); time.sleep(0.05)
+"""
+FOREIGN_SEQUENCE = 987654321
+
+# The GPS faults of the one shared simulated graph run (config/gnss_sim.yaml keys; seconds from
+# the first epoch; with a 20 s levelling the filter is DGPS-aided from about 25 s): each fault with time to settle after it
+OUTAGE = (60.0, 90.0)            # remote_outages_s: 30 s without satellites (a tunnel)
+BASE_LOST = (100.0, 120.0)       # master_outages_s: no RTCM for 20 s
+FEW_SATS = (125.0, 185.0, 3)     # satellite_limit_s_s_n: the 3 strongest for a minute
+BLUNDER = (195.0, 2, 50.0)       # pseudorange_blunders_s_rank_m: +50 m on the second strongest
+SET_AT = (205.0, 1)              # satellite_sets_s_rank: the strongest (the DD reference) sets
+BAD_CLOCK = (100.0, 3, 150.0)    # bad_clocks_s_rank_m: the third strongest at 100 s, 150 m, healthy
+GRAPH_DURATION_S = 225.0         # insgps run --duration: the drive's first epoch is ~1 s after its start
+
+
+@dataclass
+class GraphRun:
+    """One ``insgps run --simulate --record`` with the GPS faults above, and what it left."""
+
+    returncode: int
+    output: str = field(repr=False)
+    run_dir: Path
+    bag: Path
+    first_epoch_ns: int
+    drive: Any = field(repr=False)
+    messages: dict[str, list[tuple[int, Any]]] = field(default_factory=dict, repr=False)
+
+    def t_s(self, gps_ns: int) -> float:
+        """Seconds from the first epoch (the faults' time scale)."""
+        return (gps_ns - self.first_epoch_ns) / 1e9
+
+
+def run_faulted_graph(tmp: Path, domain: int, foreign_domain: int) -> GraphRun:
+    """The simulated graph for GRAPH_DURATION_S with the GPS faults in its simulated receivers, a
+    foreign publisher on another ROS domain putting RawImuBlocks on the same topic name."""
+    from insgps_ros.nav.gpstime import NS_PER_S
+    from insgps_ros.params.gnss_sim import load_simulation_config
+    from insgps_ros.params.simulation import load_drive, load_simulation
+
+    # a 20 s levelling (the shipped 60 s is the whole static start): the filter aided before the faults
+    folder = edited_config(tmp / "config_in", {"ekf": {"levelling_max_s": 20.0}, "gnss_sim": {
+        "remote_outages_s": list(OUTAGE), "master_outages_s": list(BASE_LOST),
+        "satellite_limit_s_s_n": list(FEW_SATS), "pseudorange_blunders_s_rank_m": list(BLUNDER),
+        "satellite_sets_s_rank": list(SET_AT), "bad_clocks_s_rank_m": list(BAD_CLOCK)}})
+    bag, run_dir = tmp / "run.bag", tmp / "run"
+    foreign = subprocess.Popen([sys.executable, "-c", FOREIGN, str(GRAPH_DURATION_S + 60)],
+                               env=graph_env(foreign_domain))
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "insgps_ros.cli", "run", "--simulate", "--config", str(folder),
+             "--duration", f"{GRAPH_DURATION_S:g}", "--record", str(bag), "--run-dir", str(run_dir),
+             "--no-status"],
+            env=graph_env(domain), capture_output=True, text=True, timeout=GRAPH_DURATION_S + 400,
+        )
+    finally:
+        foreign.terminate()
+        foreign.wait(timeout=10)
+    sim = load_simulation(run_dir / "simulation.yaml")
+    interval_ns = round(load_simulation_config(sim.config_file("gnss_sim.yaml")).interval_s * NS_PER_S)
+    drive = load_drive(sim)
+    run = GraphRun(result.returncode, result.stdout + result.stderr, run_dir, bag,
+                   drive.start_gps_ns + interval_ns, drive)
+    if bag.exists():
+        run.messages = read_bag(bag)
+    return run

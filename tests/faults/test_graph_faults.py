@@ -14,7 +14,8 @@ faults injected by real mechanisms:
   reader, the simulated DAQ FIFO overruns and drops the oldest samples.
 
 Asserted: the launcher restarts each killed node (a new pid, "died (signal 9) ... restarting") and
-no other process changes or dies at that moment; the run ends with status 0; the recorder (never
+no other process changes or dies at that moment; the restarted ekf re-initializes from the running
+INS (no second levelling); the run ends with status 0; the recorder (never
 killed) wrote every message it had received (its own per-topic counts equal the bag's); the bag's
 RawImuBlocks are gap-free except at the imu_sampler's restart and at the overrun, which the next
 block flags (STATUS_DAQ_OVERRUN, the index jump = the samples lost), the imu_sampler's diagnostics
@@ -27,7 +28,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -36,10 +36,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
-from insgps_ros.nodes.launch import RunOptions, _copy_config
 from tests.conftest import SHARED_DATA
+from tests.faults.ros import Listener, edited_config, node_logs, read_bag, stop_launcher
 
 pytestmark = pytest.mark.skipif(
     not (SHARED_DATA / "static_pair" / "base.nav").is_file(),
@@ -53,22 +52,6 @@ STALL_AT_S, STALL_S = 82.0, 5.0
 STOP_AT_S = 110.0
 
 
-def _config(tmp_path: Path) -> Path:
-    folder = tmp_path / "config_in"
-    folder.mkdir()
-    for f in _copy_config(RunOptions(), tmp_path / "shipped").iterdir():
-        shutil.copy(f, folder / f.name)
-
-    def edit(name: str, **values: object) -> None:
-        doc = yaml.safe_load((folder / f"{name}.yaml").read_text())
-        doc[name]["ros__parameters"].update(values)
-        (folder / f"{name}.yaml").write_text(yaml.safe_dump(doc))
-
-    edit("simulation", pps_outages_s=[], pps_doubled_every_s=20)
-    edit("imu_sampler", buffer_s=2.0)
-    return folder
-
-
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -77,25 +60,13 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _read_bag(bag: Path) -> dict[str, list[tuple[int, object]]]:
-    from rosbags.rosbag2 import Reader
-
-    from insgps_ros.io.bags.typestore import typestore
-
-    store = typestore()
-    out: dict[str, list[tuple[int, object]]] = {}
-    with Reader(bag) as reader:
-        for conn, t, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((t, store.deserialize_cdr(raw, conn.msgtype)))
-    return out
-
-
 def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
     ros_domain_env: dict[str, str], tmp_path: Path
 ) -> None:
-    folder = _config(tmp_path)
+    folder = edited_config(tmp_path / "config_in", {
+        "simulation": {"pps_outages_s": [], "pps_doubled_every_s": 20}, "imu_sampler": {"buffer_s": 2.0},
+        "ekf": {"levelling_max_s": 20.0}})  # navigation from 20 s (the shipped 60 s: the whole static start)
     run_dir, bag = tmp_path / "run", tmp_path / "bag"
-    from tests.faults.ros import Listener
 
     listener = Listener(ros_domain_env["ROS_DOMAIN_ID"], {})
     launcher = subprocess.Popen(
@@ -142,19 +113,16 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
         launcher.send_signal(signal.SIGINT)  # Ctrl-C: everything stops, the report is printed
         output, _ = launcher.communicate(timeout=300)
     finally:
-        if launcher.poll() is None:  # a failed assertion: stop the graph (SIGKILL would orphan it)
-            launcher.send_signal(signal.SIGINT)
-            try:
-                launcher.wait(timeout=90)
-            except subprocess.TimeoutExpired:
-                launcher.kill()
-                launcher.wait()
-    logs = "".join(f"\n--- {p.name}\n{p.read_text()[-2500:]}" for p in sorted((run_dir / "logs").glob("*")))
+        stop_launcher(launcher)  # a failed assertion: stop the graph
+    logs = node_logs(run_dir)
     assert launcher.returncode == 0, output[-4000:] + logs
     for name, _ in KILLS:
         died = rf"{name} died \(signal 9\) after [\d.]+ s: restarting"
         assert re.search(died, output), (name, output[-3000:])
     assert "recorder" in first
+    # the restarted ekf took the running INS's state (no second levelling)
+    ekf_log = (run_dir / "logs" / "ekf.log").read_text()
+    assert "re-initialized from the running INS" in ekf_log, ekf_log[-3000:]
     # the recorder wrote everything it received: its own counts are the bag's
     rec_log = (run_dir / "logs" / "recorder.log").read_text()
     counted = json.loads(next(ln for ln in rec_log.splitlines() if ln.startswith('{"bag"')))["messages"]
@@ -163,7 +131,7 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
     with Reader(bag) as reader:
         in_bag = {c.topic: c.msgcount for c in reader.connections}
     assert {t: n for t, n in counted.items() if n} == {t: n for t, n in in_bag.items() if n}
-    msgs = _read_bag(bag)
+    msgs = read_bag(bag)
     # RawImuBlocks: a new sequence after the sampler's restart; one overrun block after the stall
     blocks = [m for _, m in msgs["/insgps/imu/raw"]]
     seq = np.array([b.sequence for b in blocks])

@@ -1,120 +1,29 @@
 """The whole graph as separate processes over DDS on simulated hardware (issue 11 items 7, 8).
 
-``insgps run --simulate --record`` for a minute and a half: the bag (read with rosbags) holds
-sensor_msgs/Imu at 64 Hz, NavSatFix at >= 1 Hz, TimeReference, and RawImuBlocks whose
-num_samples add up to every sample taken; the report compares with the simulation's truth. Mid-run
-the ekf process is killed (SIGKILL: a crash): the launcher restarts it and it re-initializes from
-the running INS, so the corrections go on after a gap of a few seconds. A second, foreign publisher
-on another ROS domain puts blocks on the same topic name: none of them reaches this graph's bag.
+``insgps run --simulate --record`` for almost four minutes (the session's one shared graph run,
+tests/conftest.py ``faulted_graph``, whose simulated receivers also carry the GPS faults that
+tests/faults/test_graph_gnss_faults.py asserts on): the bag (read with rosbags) holds sensor_msgs/Imu
+at 64 Hz, NavSatFix at 1 Hz except inside the receivers' 30 s outage, TimeReference, and
+RawImuBlocks whose num_samples add up to every sample taken; the report compares with the
+simulation's truth. A second, foreign publisher on another ROS domain puts blocks on the same topic
+name: none of them reaches this graph's bag. (A killed and restarted ekf that re-initializes from the
+running INS: tests/faults/test_graph_faults.py.)
 """
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import signal
-import subprocess
-import sys
-import threading
-import time
-from collections.abc import Callable
-from pathlib import Path
-
 import numpy as np
-import pytest
 
-from tests.conftest import SHARED_DATA
-
-ROOT = Path(__file__).resolve().parents[2]
-
-pytestmark = pytest.mark.skipif(
-    not (SHARED_DATA / "static_pair" / "base.nav").is_file(),
-    reason=f"real broadcast ephemerides {SHARED_DATA}/static_pair/base.nav absent",
-)
-
-FOREIGN = r"""
-import sys, time, rclpy
-from insgps_msgs.msg import RawImuBlock
-from insgps_ros.nodes import qos, topics
-rclpy.init(); n = rclpy.create_node("foreign")
-pub = n.create_publisher(RawImuBlock, topics.RAW_IMU, qos.RAW)
-m = RawImuBlock(); m.sequence = 987654321; m.num_samples = 0
-end = time.time() + float(sys.argv[1])
-while time.time() < end:
-    pub.publish(m); time.sleep(0.05)
-"""
+from tests.faults.ros import FOREIGN_SEQUENCE, OUTAGE, GraphRun, node_logs
 
 
-def _read_bag(bag: Path) -> dict[str, list[tuple[int, object]]]:
-    from rosbags.rosbag2 import Reader
-
-    from insgps_ros.io.bags.typestore import typestore
-
-    store = typestore()
-    out: dict[str, list[tuple[int, object]]] = {}
-    with Reader(bag) as reader:
-        for conn, t, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((t, store.deserialize_cdr(raw, conn.msgtype)))
-    return out
-
-
-def _kill_ekf_after(run_dir: Path, seconds: float) -> None:
-    time.sleep(seconds)
-    pids = json.loads((run_dir / "pids.json").read_text())
-    os.kill(pids["ekf"], signal.SIGKILL)
-
-
-def test_simulated_graph_records_everything(
-    ros_domain_env: dict[str, str], ros_domain: Callable[[], int], tmp_path: Path
-) -> None:
-    other = dict(ros_domain_env, ROS_DOMAIN_ID=str(ros_domain()))
-    foreign = subprocess.Popen([sys.executable, "-c", FOREIGN, "120"], env=other)
-    bag = tmp_path / "run.bag"
-    run_dir = tmp_path / "run"
-    # the shipped configuration with a 20 s levelling: the drive stands 60 s, and the ekf must be
-    # running (the mechanization aided) before it is killed at 60 s
-    config = tmp_path / "config"
-    shutil.copytree(ROOT / "config", config)
-    ekf_yaml = config / "ekf.yaml"
-    text = ekf_yaml.read_text()
-    assert "    levelling_max_s: 60.0" in text
-    ekf_yaml.write_text(text.replace("    levelling_max_s: 60.0", "    levelling_max_s: 20.0"))
-    killer = threading.Thread(target=_kill_ekf_after, args=(run_dir, 60.0), daemon=True)
-    killer.start()
-    try:
-        result = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "insgps_ros.cli",
-                "run",
-                "--simulate",
-                "--duration",
-                "90",
-                "--config",
-                str(config),
-                "--record",
-                str(bag),
-                "--run-dir",
-                str(tmp_path / "run"),
-                "--no-status",
-            ],
-            env=ros_domain_env,
-            capture_output=True,
-            text=True,
-            timeout=400,
-        )
-    finally:
-        foreign.terminate()
-        foreign.wait(timeout=10)
-    log = result.stdout + result.stderr
-    assert result.returncode == 0, log + "".join(
-        f"\n--- {p.name}\n{p.read_text()[-3000:]}" for p in sorted((tmp_path / "run" / "logs").glob("*.log"))
-    )
+def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
+    run = faulted_graph
+    log = run.output
+    assert run.returncode == 0, log + node_logs(run.run_dir, 3000)
     assert "error table against the simulation's truth" in log
     assert "(0 lost)" in log and "0 sequence gaps" in log, log[-3000:]
-    msgs = _read_bag(bag)
+    msgs = run.messages
     for topic in (
         "/insgps/imu",
         "/insgps/fix",
@@ -131,7 +40,7 @@ def test_simulated_graph_records_everything(
     ):
         assert msgs.get(topic), f"nothing recorded on {topic}"
     blocks = [m for _, m in msgs["/insgps/imu/raw"]]
-    assert not any(b.sequence == 987654321 for b in blocks), "a foreign domain's message reached this graph"
+    assert not any(b.sequence == FOREIGN_SEQUENCE for b in blocks), "a foreign domain's message got in"
     seq = np.array([b.sequence for b in blocks])
     first = np.array([b.first_sample_index for b in blocks])
     n = np.array([b.num_samples for b in blocks])
@@ -143,12 +52,15 @@ def test_simulated_graph_records_everything(
     assert abs(rate - 64.0) < 0.5, rate
     fix_t = np.array([m.header.stamp.sec + m.header.stamp.nanosec / 1e9 for _, m in msgs["/insgps/fix"]])
     gaps = np.diff(fix_t)
-    assert len(fix_t) > 30 and np.sum(gaps > 1.01) <= 1 and np.max(gaps) < 15.0, gaps.max()
-    # the restarted ekf took the running INS's state: no second levelling, corrections go on
-    ekf_log = (run_dir / "logs" / "ekf.log").read_text()
-    assert "re-initialized from the running INS" in ekf_log, ekf_log[-3000:]
-    assert "ekf died (signal 9)" in log and "restarting" in log
-    # after the restart: still DGPS-aided (the filter did not start over from GNSS and levelling)
+    corr = [m for _, m in msgs["/insgps/ekf/correction"] if m.kind in ("gnss", "heading")]
+    gnss_s = np.array([run.t_s(m.gps_time_ns) for m in corr])
+    # no GNSS epoch inside the outage, 1 Hz elsewhere: the fixes' gaps likewise
+    assert len(gnss_s) > 120 and not np.any((gnss_s >= OUTAGE[0]) & (gnss_s < OUTAGE[1])), gnss_s
+    across = gaps > OUTAGE[1] - OUTAGE[0] - 1.5
+    assert np.sum(across) == 1 and np.max(gaps) < OUTAGE[1] - OUTAGE[0] + 2.5, np.sort(gaps)[-3:]
+    others = gaps[~across]
+    assert len(fix_t) > 120 and np.sum(others > 1.01) <= 1 and np.max(others) < 15.0, np.sort(others)[-3:]
+    # at the end (20 s after the last fault): DGPS-aided
     late = [m for _, m in msgs["/insgps/ekf/correction"]][-10:]
     assert all(m.mode == "ins-dgps" for m in late), [m.mode for m in late]
     fix = msgs["/insgps/fix"][-1][1]

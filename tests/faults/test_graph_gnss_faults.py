@@ -1,0 +1,228 @@
+"""GPS faults in the live graph (issue 14 item 2), through the simulated receivers.
+
+The session's one shared ``insgps run --simulate --record`` (tests/conftest.py ``faulted_graph``,
+schedule in tests/faults/ros.py): the simulated receivers (nodes/sim_receivers.py, config/gnss_sim.yaml
+fault keys) put the faults into the UBX and RTCM 3 bytes the gps_parser reads, and the five nodes run
+as processes over DDS. Asserted from the recorded bag against the simulation's truth (the drive of the
+run's simulation.yaml), seconds from the first epoch:
+
+- a 30 s remote outage (a tunnel: epochs without satellites, no heading): no GNSS update, the INS
+  coasts, its covariance grows, what it drifted is inside 3 sigma, and so is the jump at recovery;
+- the base stream lost for 20 s and back: no master epoch reaches the graph, single-receiver updates
+  (ins-spp) at once, no DGPS meanwhile, DGPS again after;
+- 3 satellites (the strongest) for a minute: still DGPS-aided on 2 DD rows, the drift inside 3 sigma;
+- a 50 m pseudorange blunder on one satellite: gated out, nothing moves;
+- the reference satellite (the strongest) sets: DGPS goes on without it, no step beyond 3 sigma;
+- a healthy-flagged broadcast clock 150 m off (both receivers relay it): the graph's ephemerides carry
+  it; the DDs cancel it (inside 3 sigma while DGPS-aided); in single-receiver mode the filter does not
+  reject it (a known filter bug, tests/faults/test_gnss_faults.py: strict xfail, here too): the
+  position jumps, every later single-receiver row is gated (ins-free for the rest of the base loss)
+  and the error is still 5 sigma 5 s after DGPS is back.
+
+The same faults at 10, 30 and 60 s outages on the filter objects faster than real time:
+tests/faults/test_gnss_faults.py.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pytest
+
+from insgps_ros.io.gnss_files import load_gps_ephemerides
+from insgps_ros.nav import earth
+from insgps_ros.nav.gnss import faults as gf
+from tests.faults.ros import BAD_CLOCK, BASE_LOST, BLUNDER, FEW_SATS, OUTAGE, SET_AT, GraphRun
+
+
+@dataclass
+class Ins:
+    t_s: np.ndarray      # from the first epoch
+    err: np.ndarray      # ENU, m (INS output minus truth, IMU point)
+    sig: np.ndarray      # ENU, m (its covariance)
+
+    def at(self, s: float) -> int:
+        return min(int(np.searchsorted(self.t_s, s)), len(self.t_s) - 1)
+
+    def between(self, a: float, b: float) -> np.ndarray:
+        return (self.t_s > a) & (self.t_s < b)
+
+
+@pytest.fixture(scope="module")
+def run(faulted_graph: GraphRun) -> GraphRun:
+    assert faulted_graph.returncode == 0, faulted_graph.output[-4000:]
+    return faulted_graph
+
+
+@pytest.fixture(scope="module")
+def ins(run: GraphRun) -> Ins:
+    states = sorted((m for _, m in run.messages["/insgps/ins/state"] if m.state_dim == 17),
+                    key=lambda m: m.gps_time_ns)
+    t = np.array([m.gps_time_ns for m in states], dtype=np.int64)
+    truth = run.drive.trajectory.sample_gps(t)
+    rot = earth.dcm_e_l(truth.lat_rad[0], truth.lon_rad[0])
+    pos = np.array([[m.position_e_m.x, m.position_e_m.y, m.position_e_m.z] for m in states])
+    err = np.einsum("ij,nj->ni", rot.T, pos - truth.pos_e)
+    cov = np.array([rot.T @ np.asarray(m.covariance).reshape(17, 17)[:3, :3] @ rot for m in states])
+    return Ins((t - run.first_epoch_ns) / 1e9, err, np.sqrt(np.einsum("nii->ni", cov)))
+
+
+def _r(x: np.ndarray) -> list[float]:
+    return [round(float(v), 2) for v in x]
+
+
+def _gnss(run: GraphRun, a: float, b: float) -> list[Any]:
+    """The filter's corrections at the epochs from a to b (s) (kind "heading" when the epoch's
+    dual-antenna heading came last)."""
+    return [m for _, m in run.messages["/insgps/ekf/correction"]
+            if m.kind in ("gnss", "heading") and a <= run.t_s(m.gps_time_ns) < b]
+
+
+def _observations(run: GraphRun, who: str, a: float, b: float) -> list[Any]:
+    return [m for _, m in run.messages[f"/insgps/gps/{who}/observations"] if a <= run.t_s(m.gps_time_ns) < b]
+
+
+def test_outage_the_ins_coasts_covariance_grows_no_jump_at_recovery(run: GraphRun, ins: Ins) -> None:
+    a, b = OUTAGE
+    # through the receiver: epochs without satellites, and no GNSS update
+    inside = _observations(run, "remote", a, b)
+    assert len(inside) >= 0.8 * (b - a) and not any(m.observations for m in inside)
+    assert not _gnss(run, a, b)
+    i0, i1, after = ins.at(a + 1.0), ins.at(b - 0.05), ins.at(b + 5.0)  # i1: before the first epoch back
+    grown = float(np.linalg.norm(ins.sig[i1]) / np.linalg.norm(ins.sig[i0]))
+    drift = np.abs(ins.err[i1] - ins.err[i0])
+    jump = np.abs(ins.err[after] - ins.err[i1])
+    print(f"\n{b - a:.0f} s outage in the live graph: sigma x{grown:.1f} (to {_r(ins.sig[i1])} m), drift "
+          f"{_r(drift)} m, jump at recovery {_r(jump)} m = {_r(jump / ins.sig[i1])} sigma, error 5 s after "
+          f"{_r(ins.err[after])} m")
+    assert grown > 1.5, grown
+    assert np.all(drift < 3.0 * ins.sig[i1]), (drift, ins.sig[i1])
+    assert np.all(jump < 3.0 * ins.sig[i1]), (jump, ins.sig[i1])
+    assert np.hypot(ins.err[after, 0], ins.err[after, 1]) < 2.5, ins.err[after]
+    assert all(m.mode == "ins-dgps" for m in _gnss(run, b + 1.0, BASE_LOST[0]))
+
+
+def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
+    a, b = BASE_LOST
+    assert not _observations(run, "master", a, b)
+    assert len(_observations(run, "master", b, b + 10.0)) >= 8  # the stream is back
+    # single-receiver updates at once (then, with the bad broadcast clock, none: the xfail below)
+    modes = [m.mode for m in _gnss(run, a, b)]
+    assert modes and "ins-dgps" not in modes and "ins-spp" in modes, modes
+    back = _gnss(run, b + 3.0, FEW_SATS[1])  # (on 3 satellites from FEW_SATS[0])
+    assert back and all(m.mode == "ins-dgps" for m in back), [m.mode for m in back]
+    # (how small the error is again after it: with the bad broadcast clock in, the xfail below)
+    print(f"\nbase lost {b - a:.0f} s: modes {sorted(set(modes))}, DGPS again {len(back)} epochs after it")
+
+
+def test_fewer_than_4_satellites_for_a_minute(run: GraphRun, ins: Ins) -> None:
+    a, b, n = FEW_SATS
+    obs = _observations(run, "remote", a, b)
+    assert len(obs) >= 0.8 * (b - a) and all(len(m.observations) <= n for m in obs)
+    epochs = _gnss(run, a + 2.0, b)
+    assert len(epochs) > 0.8 * (b - a - 2.0) and all(m.num_sats <= n for m in epochs)
+    assert all(m.mode == "ins-dgps" for m in epochs), {m.mode for m in epochs}  # 2 DD rows go on
+    few = ins.between(a + 2.0, b)
+    drift = np.abs(ins.err[few] - ins.err[ins.at(a)])
+    z = np.max(drift / ins.sig[few], axis=0)
+    print(f"\n{n} satellites for {b - a:.0f} s in the live graph: drift / sigma max {_r(z)}")
+    assert np.all(z < 3.0), z
+
+
+def _gated(run: GraphRun, received_after_ns: int) -> int:
+    """The ekf's count of gated DD pseudorange rows in its first diagnostics received after a time."""
+    for t, d in run.messages["/diagnostics"]:
+        if t > received_after_ns:
+            for s in d.status:
+                if s.name == "insgps/ekf":
+                    values = {v.key: v.value for v in s.values}
+                    if "mode" in values:
+                        return int(values.get("gated_rows.dd_pseudorange", 0))
+    raise AssertionError("no ekf diagnostics after the time")
+
+
+def test_a_50_m_pseudorange_blunder_is_gated_out(run: GraphRun, ins: Ins) -> None:
+    at, _, metres = BLUNDER
+    received = {round(run.t_s(m.gps_time_ns)): t for t, m in run.messages["/insgps/ekf/correction"]
+                if m.kind in ("gnss", "heading")}
+    # the diagnostics' counters, from well before the blunder's epoch is processed to after it
+    gated = _gated(run, received[round(at) + 3]) - _gated(run, received[round(at) - 4])
+    moved = np.abs(ins.err[ins.at(at + 2.0)] - ins.err[ins.at(at - 1.0)])
+    print(f"\n{metres:g} m blunder: {gated} DD row(s) gated around it, moved {_r(moved)} m")
+    assert gated >= 1
+    assert np.all(moved < 0.5), moved
+    assert all(m.mode == "ins-dgps" for m in _gnss(run, at - 1.0, at + 3.0))
+
+
+def test_the_reference_satellite_sets(run: GraphRun, ins: Ins) -> None:
+    at, _ = SET_AT
+    def prns(m: Any) -> set[int]:
+        return {o.prn for o in m.observations}
+
+    before, after_set = _observations(run, "remote", at - 1.0, at)[-1], _observations(run, "remote", at, 1e9)
+    gone = prns(before) - set.union(*(prns(m) for m in after_set))
+    assert len(gone) == 1, gone
+    prn = gone.pop()  # the strongest (the C/N0 as the receiver reports it: whole dB-Hz, ties)
+    assert next(o.cn0_dbhz for o in before.observations if o.prn == prn) == max(
+        o.cn0_dbhz for o in before.observations)
+    assert all(prn in prns(m) for m in _observations(run, "remote", at - 20.0, at))
+    assert all(prn not in prns(m) for m in _observations(run, "master", at, 1e9))
+    after = _gnss(run, at + 1.0, 1e9)
+    assert len(after) >= 10 and all(m.mode == "ins-dgps" for m in after), [m.mode for m in after]
+    late = ins.between(at, 1e9)
+    step = np.abs(ins.err[late] - ins.err[ins.at(at - 1.0)])
+    z = np.max(step / ins.sig[late], axis=0)
+    print(f"\nreference G{prn:02d} set: DGPS on {sorted({m.num_sats for m in after})} satellites, "
+          f"max step {_r(z)} sigma")
+    assert np.all(z < 3.0), z
+
+
+def _bad_prn(run: GraphRun) -> tuple[int, float]:
+    """The satellite whose relayed broadcast clock differs from the nav file's, and by how much (m)."""
+    from insgps_ros.params.simulation import load_simulation
+
+    nav = load_simulation(run.run_dir / "simulation.yaml").nav_file
+    true = {(e.prn, e.iode): e for e in load_gps_ephemerides(nav)}
+    off = {(m.prn, round((m.af0_s - true[(m.prn, m.iode)].af0_s) * gf.SPEED_OF_LIGHT_MPS, 3))
+           for _, m in run.messages["/insgps/gps/ephemeris"] if (m.prn, m.iode) in true and m.health == 0}
+    bad = {(p, d) for p, d in off if abs(d) > 1e-3}
+    assert len(bad) == 1, bad
+    return next(iter(bad))
+
+
+def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRun, ins: Ins) -> None:
+    prn, off_m = _bad_prn(run)
+    assert abs(off_m - BAD_CLOCK[2]) < 0.2  # af0 in the broadcast: 2^-31 s, 0.14 m
+    assert any(prn in {o.prn for o in m.observations} for m in _observations(run, "remote", 40.0, OUTAGE[0]))
+    # DGPS-aided, before any other fault: the DDs cancel the satellite clock. Horizontal error inside
+    # 3 sigma (150 m of clock in one satellite's single-receiver row would move it metres); the
+    # vertical is printed: right after initialization its sigma is optimistic by itself (up to
+    # 3.5 sigma in some runs of 20-30 s after the filter starts: the ekf's initialization, not this)
+    dgps = ins.between(40.0, OUTAGE[0])
+    z = np.max(np.abs(ins.err[dgps]) / ins.sig[dgps], axis=0)
+    horizontal = float(np.max(np.hypot(ins.err[dgps, 0], ins.err[dgps, 1])))
+    print(f"\nG{prn:02d} broadcast clock {off_m:g} m off, healthy: DGPS error / sigma max {_r(z)}, "
+          f"horizontal error max {horizontal:.2f} m")
+    assert np.all(z[:2] < 3.0) and horizontal < 2.5, (z, horizontal)
+
+
+BUG = ("filter bug (tests/faults/test_gnss_faults.py, the same in the live graph): in single-receiver mode "
+       "the filter accepts a satellite whose broadcast clock is 150 m off (healthy flag)")
+
+
+@pytest.mark.xfail(strict=True, reason=BUG)
+def test_a_bad_broadcast_clock_is_rejected_in_single_receiver_mode(run: GraphRun, ins: Ins) -> None:
+    a, b = BASE_LOST
+    # single-receiver updates all through the base loss (with the bug: ins-free after two epochs)
+    modes = [m.mode for m in _gnss(run, a, b)]
+    assert len(modes) >= 0.8 * (b - a) and set(modes) == {"ins-spp"}, modes
+    # and the error small again 5 s after the base is back (with the bug: the 7 m jump, 5 sigma,
+    # is still there: 2.8 m east with a 0.5 m sigma)
+    i_back = ins.at(b + 5.0)
+    assert np.hypot(ins.err[i_back, 0], ins.err[i_back, 1]) < 2.5, ins.err[i_back]
+    assert np.all(np.abs(ins.err[i_back]) < 3.0 * ins.sig[i_back]), (ins.err[i_back], ins.sig[i_back])
+    lost = ins.between(a, b)
+    z = np.max(np.abs(ins.err[lost]) / ins.sig[lost], axis=0)
+    assert np.all(z < 3.0), z
