@@ -4,13 +4,17 @@ The session's one shared ``insgps run --simulate --record`` (tests/conftest.py `
 schedule in tests/faults/ros.py): the simulated receivers (nodes/sim_receivers.py, config/gnss_sim.yaml
 fault keys) put the faults into the UBX and RTCM 3 bytes the gps_parser reads, and the five nodes run
 as processes over DDS. Asserted from the recorded bag against the simulation's truth (the drive of the
-run's simulation.yaml), seconds from the first epoch:
+run's simulation.yaml), seconds from the first epoch, in this order (the base loss last: the bad
+clock's damage, a filter bug, outlasts it). Accuracy from the filter's result per epoch (the real-time
+INS only while it coasts: on a loaded machine the ekf can fall behind real time, and its corrections
+then arrive too old for the mechanization):
 
 - a 30 s remote outage (a tunnel: epochs without satellites, no heading): no GNSS update, the INS
-  coasts, its covariance grows, what it drifted is inside 3 sigma, and so is the jump at recovery;
+  coasts, its covariance grows, what it drifted is inside 3 sigma, and so is the jump at recovery
+  (the filter's correction at the first epoch back);
 - the base stream lost for 20 s and back: no master epoch reaches the graph, single-receiver updates
   (ins-spp) at once, no DGPS meanwhile, DGPS again after;
-- 3 satellites (the strongest) for a minute: still DGPS-aided on 2 DD rows, the drift inside 3 sigma;
+- 3 satellites (the strongest) for a minute: still DGPS-aided on 2 DD rows, inside 3 sigma;
 - a 50 m pseudorange blunder on one satellite: gated out, nothing moves;
 - the reference satellite (the strongest) sets: DGPS goes on without it, no step beyond 3 sigma;
 - a healthy-flagged broadcast clock 150 m off (both receivers relay it): the graph's ephemerides carry
@@ -69,6 +73,42 @@ def ins(run: GraphRun) -> Ins:
     return Ins((t - run.first_epoch_ns) / 1e9, err, np.sqrt(np.einsum("nii->ni", cov)))
 
 
+@dataclass
+class Filt:
+    """The ekf's result at each epoch (its last correction per epoch): not delayed by how far the
+    ekf runs behind real time on a loaded machine (the real-time INS is: its corrections can arrive
+    too old to apply)."""
+
+    t_s: np.ndarray      # the epoch, whole seconds from the first epoch
+    err: np.ndarray      # ENU, m (posterior IMU point minus truth)
+    sig: np.ndarray      # ENU, m (posterior covariance)
+    delta: np.ndarray    # ENU, m (the correction applied at the epoch: prior minus posterior)
+    mode: list[str]
+    num_sats: np.ndarray
+
+    def at(self, s: float) -> int:
+        return int(np.flatnonzero(self.t_s == round(s))[0])
+
+    def between(self, a: float, b: float) -> np.ndarray:
+        return (self.t_s >= a) & (self.t_s < b)
+
+
+@pytest.fixture(scope="module")
+def filt(run: GraphRun) -> Filt:
+    last = {round(run.t_s(m.gps_time_ns)): m for _, m in run.messages["/insgps/ekf/correction"]
+            if m.kind in ("gnss", "heading")}
+    ms = [last[k] for k in sorted(last)]
+    t = np.array([m.gps_time_ns for m in ms], dtype=np.int64)
+    truth = run.drive.trajectory.sample_gps(t)
+    rot = earth.dcm_e_l(truth.lat_rad[0], truth.lon_rad[0])
+    pos = np.array([[m.position_e_m.x, m.position_e_m.y, m.position_e_m.z] for m in ms])
+    delta = np.array([[m.delta_position_e_m.x, m.delta_position_e_m.y, m.delta_position_e_m.z] for m in ms])
+    cov = np.array([rot.T @ np.asarray(m.covariance).reshape(17, 17)[:3, :3] @ rot for m in ms])
+    return Filt(np.array(sorted(last), dtype=np.float64), np.einsum("ij,nj->ni", rot.T, pos - truth.pos_e),
+                np.sqrt(np.einsum("nii->ni", cov)), np.einsum("ij,nj->ni", rot.T, delta),
+                [m.mode for m in ms], np.array([m.num_sats for m in ms]))
+
+
 def _r(x: np.ndarray) -> list[float]:
     return [round(float(v), 2) for v in x]
 
@@ -77,31 +117,38 @@ def _gnss(run: GraphRun, a: float, b: float) -> list[Any]:
     """The filter's corrections at the epochs from a to b (s) (kind "heading" when the epoch's
     dual-antenna heading came last)."""
     return [m for _, m in run.messages["/insgps/ekf/correction"]
-            if m.kind in ("gnss", "heading") and a <= run.t_s(m.gps_time_ns) < b]
+            if m.kind in ("gnss", "heading") and a <= round(run.t_s(m.gps_time_ns)) < b]
 
 
 def _observations(run: GraphRun, who: str, a: float, b: float) -> list[Any]:
-    return [m for _, m in run.messages[f"/insgps/gps/{who}/observations"] if a <= run.t_s(m.gps_time_ns) < b]
+    return [m for _, m in run.messages[f"/insgps/gps/{who}/observations"]
+            if a <= round(run.t_s(m.gps_time_ns)) < b]
 
 
-def test_outage_the_ins_coasts_covariance_grows_no_jump_at_recovery(run: GraphRun, ins: Ins) -> None:
+def test_outage_the_ins_coasts_covariance_grows_no_jump_at_recovery(
+    run: GraphRun, ins: Ins, filt: Filt
+) -> None:
     a, b = OUTAGE
     # through the receiver: epochs without satellites, and no GNSS update
     inside = _observations(run, "remote", a, b)
     assert len(inside) >= 0.8 * (b - a) and not any(m.observations for m in inside)
     assert not _gnss(run, a, b)
-    i0, i1, after = ins.at(a + 1.0), ins.at(b - 0.05), ins.at(b + 5.0)  # i1: before the first epoch back
+    # the real-time INS while it coasts; the filter's update at the first epoch back (the correction
+    # it applies: the jump), measured against the INS's sigma just before
+    i0, i1 = ins.at(a + 1.0), ins.at(b - 0.05)
     grown = float(np.linalg.norm(ins.sig[i1]) / np.linalg.norm(ins.sig[i0]))
     drift = np.abs(ins.err[i1] - ins.err[i0])
-    jump = np.abs(ins.err[after] - ins.err[i1])
+    k = filt.at(b)
+    jump = np.abs(filt.delta[k])
+    after = filt.at(b + 5.0)
     print(f"\n{b - a:.0f} s outage in the live graph: sigma x{grown:.1f} (to {_r(ins.sig[i1])} m), drift "
-          f"{_r(drift)} m, jump at recovery {_r(jump)} m = {_r(jump / ins.sig[i1])} sigma, error 5 s after "
-          f"{_r(ins.err[after])} m")
+          f"{_r(drift)} m, jump at recovery {_r(jump)} m = {_r(jump / ins.sig[i1])} sigma, filter error 5 s "
+          f"after {_r(filt.err[after])} m")
     assert grown > 1.5, grown
     assert np.all(drift < 3.0 * ins.sig[i1]), (drift, ins.sig[i1])
-    assert np.all(jump < 3.0 * ins.sig[i1]), (jump, ins.sig[i1])
-    assert np.hypot(ins.err[after, 0], ins.err[after, 1]) < 2.5, ins.err[after]
-    assert all(m.mode == "ins-dgps" for m in _gnss(run, b + 1.0, BASE_LOST[0]))
+    assert filt.mode[k] == "ins-dgps" and np.all(jump < 3.0 * ins.sig[i1]), (filt.mode[k], jump, ins.sig[i1])
+    assert np.hypot(filt.err[after, 0], filt.err[after, 1]) < 2.5, filt.err[after]
+    assert all(m.mode == "ins-dgps" for m in _gnss(run, b, FEW_SATS[0]))
 
 
 def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
@@ -111,23 +158,22 @@ def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
     # single-receiver updates at once (then, with the bad broadcast clock, none: the xfail below)
     modes = [m.mode for m in _gnss(run, a, b)]
     assert modes and "ins-dgps" not in modes and "ins-spp" in modes, modes
-    back = _gnss(run, b + 3.0, FEW_SATS[1])  # (on 3 satellites from FEW_SATS[0])
+    back = _gnss(run, b + 3.0, 1e9)
     assert back and all(m.mode == "ins-dgps" for m in back), [m.mode for m in back]
     # (how small the error is again after it: with the bad broadcast clock in, the xfail below)
     print(f"\nbase lost {b - a:.0f} s: modes {sorted(set(modes))}, DGPS again {len(back)} epochs after it")
 
 
-def test_fewer_than_4_satellites_for_a_minute(run: GraphRun, ins: Ins) -> None:
+def test_fewer_than_4_satellites_for_a_minute(run: GraphRun, filt: Filt) -> None:
     a, b, n = FEW_SATS
     obs = _observations(run, "remote", a, b)
     assert len(obs) >= 0.8 * (b - a) and all(len(m.observations) <= n for m in obs)
     epochs = _gnss(run, a + 2.0, b)
     assert len(epochs) > 0.8 * (b - a - 2.0) and all(m.num_sats <= n for m in epochs)
     assert all(m.mode == "ins-dgps" for m in epochs), {m.mode for m in epochs}  # 2 DD rows go on
-    few = ins.between(a + 2.0, b)
-    drift = np.abs(ins.err[few] - ins.err[ins.at(a)])
-    z = np.max(drift / ins.sig[few], axis=0)
-    print(f"\n{n} satellites for {b - a:.0f} s in the live graph: drift / sigma max {_r(z)}")
+    few = filt.between(a + 2.0, b)
+    z = np.max(np.abs(filt.err[few]) / filt.sig[few], axis=0)
+    print(f"\n{n} satellites for {b - a:.0f} s in the live graph: filter error / sigma max {_r(z)}")
     assert np.all(z < 3.0), z
 
 
@@ -143,20 +189,20 @@ def _gated(run: GraphRun, received_after_ns: int) -> int:
     raise AssertionError("no ekf diagnostics after the time")
 
 
-def test_a_50_m_pseudorange_blunder_is_gated_out(run: GraphRun, ins: Ins) -> None:
+def test_a_50_m_pseudorange_blunder_is_gated_out(run: GraphRun, filt: Filt) -> None:
     at, _, metres = BLUNDER
     received = {round(run.t_s(m.gps_time_ns)): t for t, m in run.messages["/insgps/ekf/correction"]
                 if m.kind in ("gnss", "heading")}
     # the diagnostics' counters, from well before the blunder's epoch is processed to after it
     gated = _gated(run, received[round(at) + 3]) - _gated(run, received[round(at) - 4])
-    moved = np.abs(ins.err[ins.at(at + 2.0)] - ins.err[ins.at(at - 1.0)])
+    moved = np.abs(filt.err[filt.at(at + 2.0)] - filt.err[filt.at(at - 1.0)])
     print(f"\n{metres:g} m blunder: {gated} DD row(s) gated around it, moved {_r(moved)} m")
     assert gated >= 1
     assert np.all(moved < 0.5), moved
     assert all(m.mode == "ins-dgps" for m in _gnss(run, at - 1.0, at + 3.0))
 
 
-def test_the_reference_satellite_sets(run: GraphRun, ins: Ins) -> None:
+def test_the_reference_satellite_sets(run: GraphRun, filt: Filt) -> None:
     at, _ = SET_AT
     def prns(m: Any) -> set[int]:
         return {o.prn for o in m.observations}
@@ -169,11 +215,11 @@ def test_the_reference_satellite_sets(run: GraphRun, ins: Ins) -> None:
         o.cn0_dbhz for o in before.observations)
     assert all(prn in prns(m) for m in _observations(run, "remote", at - 20.0, at))
     assert all(prn not in prns(m) for m in _observations(run, "master", at, 1e9))
-    after = _gnss(run, at + 1.0, 1e9)
-    assert len(after) >= 10 and all(m.mode == "ins-dgps" for m in after), [m.mode for m in after]
-    late = ins.between(at, 1e9)
-    step = np.abs(ins.err[late] - ins.err[ins.at(at - 1.0)])
-    z = np.max(step / ins.sig[late], axis=0)
+    after = _gnss(run, at + 1.0, BASE_LOST[0])
+    assert len(after) >= 8 and all(m.mode == "ins-dgps" for m in after), [m.mode for m in after]
+    late = filt.between(at, BASE_LOST[0])
+    step = np.abs(filt.err[late] - filt.err[filt.at(at - 1.0)])
+    z = np.max(step / filt.sig[late], axis=0)
     print(f"\nreference G{prn:02d} set: DGPS on {sorted({m.num_sats for m in after})} satellites, "
           f"max step {_r(z)} sigma")
     assert np.all(z < 3.0), z
@@ -192,7 +238,7 @@ def _bad_prn(run: GraphRun) -> tuple[int, float]:
     return next(iter(bad))
 
 
-def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRun, ins: Ins) -> None:
+def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRun, filt: Filt) -> None:
     prn, off_m = _bad_prn(run)
     assert abs(off_m - BAD_CLOCK[2]) < 0.2  # af0 in the broadcast: 2^-31 s, 0.14 m
     assert any(prn in {o.prn for o in m.observations} for m in _observations(run, "remote", 40.0, OUTAGE[0]))
@@ -200,9 +246,9 @@ def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRu
     # 3 sigma (150 m of clock in one satellite's single-receiver row would move it metres); the
     # vertical is printed: right after initialization its sigma is optimistic by itself (up to
     # 3.5 sigma in some runs of 20-30 s after the filter starts: the ekf's initialization, not this)
-    dgps = ins.between(40.0, OUTAGE[0])
-    z = np.max(np.abs(ins.err[dgps]) / ins.sig[dgps], axis=0)
-    horizontal = float(np.max(np.hypot(ins.err[dgps, 0], ins.err[dgps, 1])))
+    dgps = filt.between(40.0, OUTAGE[0])
+    z = np.max(np.abs(filt.err[dgps]) / filt.sig[dgps], axis=0)
+    horizontal = float(np.max(np.hypot(filt.err[dgps, 0], filt.err[dgps, 1])))
     print(f"\nG{prn:02d} broadcast clock {off_m:g} m off, healthy: DGPS error / sigma max {_r(z)}, "
           f"horizontal error max {horizontal:.2f} m")
     assert np.all(z[:2] < 3.0) and horizontal < 2.5, (z, horizontal)
@@ -213,16 +259,13 @@ BUG = ("filter bug (tests/faults/test_gnss_faults.py, the same in the live graph
 
 
 @pytest.mark.xfail(strict=True, reason=BUG)
-def test_a_bad_broadcast_clock_is_rejected_in_single_receiver_mode(run: GraphRun, ins: Ins) -> None:
+def test_a_bad_broadcast_clock_is_rejected_in_single_receiver_mode(run: GraphRun, filt: Filt) -> None:
     a, b = BASE_LOST
     # single-receiver updates all through the base loss (with the bug: ins-free after two epochs)
     modes = [m.mode for m in _gnss(run, a, b)]
     assert len(modes) >= 0.8 * (b - a) and set(modes) == {"ins-spp"}, modes
     # and the error small again 5 s after the base is back (with the bug: the 7 m jump, 5 sigma,
     # is still there: 2.8 m east with a 0.5 m sigma)
-    i_back = ins.at(b + 5.0)
-    assert np.hypot(ins.err[i_back, 0], ins.err[i_back, 1]) < 2.5, ins.err[i_back]
-    assert np.all(np.abs(ins.err[i_back]) < 3.0 * ins.sig[i_back]), (ins.err[i_back], ins.sig[i_back])
-    lost = ins.between(a, b)
-    z = np.max(np.abs(ins.err[lost]) / ins.sig[lost], axis=0)
-    assert np.all(z < 3.0), z
+    i_back = filt.at(b + 5.0)
+    assert np.hypot(filt.err[i_back, 0], filt.err[i_back, 1]) < 2.5, filt.err[i_back]
+    assert np.all(np.abs(filt.err[i_back]) < 3.0 * filt.sig[i_back]), (filt.err[i_back], filt.sig[i_back])

@@ -53,7 +53,7 @@ def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
     fix_t = np.array([m.header.stamp.sec + m.header.stamp.nanosec / 1e9 for _, m in msgs["/insgps/fix"]])
     gaps = np.diff(fix_t)
     corr = [m for _, m in msgs["/insgps/ekf/correction"] if m.kind in ("gnss", "heading")]
-    gnss_s = np.array([run.t_s(m.gps_time_ns) for m in corr])
+    gnss_s = np.array([round(run.t_s(m.gps_time_ns)) for m in corr])
     # no GNSS epoch inside the outage, 1 Hz elsewhere: the fixes' gaps likewise
     assert len(gnss_s) > 120 and not np.any((gnss_s >= OUTAGE[0]) & (gnss_s < OUTAGE[1])), gnss_s
     across = gaps > OUTAGE[1] - OUTAGE[0] - 1.5
