@@ -140,8 +140,8 @@ OUTAGE = (60.0, 90.0)            # remote_outages_s: 30 s without satellites (a 
 FEW_SATS = (95.0, 155.0, 3)      # satellite_limit_s_s_n: the 3 strongest for a minute
 BLUNDER = (165.0, 2, 50.0)       # pseudorange_blunders_s_rank_m: +50 m on the second strongest
 SET_AT = (175.0, 1)              # satellite_sets_s_rank: the strongest (the DD reference) sets
-BASE_LOST = (185.0, 205.0)       # master_outages_s: no RTCM for 20 s (last: the bad clock's damage
-                                 # in single-receiver mode, a filter bug, lasts a minute after it)
+BASE_LOST = (185.0, 205.0)       # master_outages_s: no RTCM for 20 s (last: a bad clock accepted in
+                                 # single-receiver mode spoiled a minute after it, before main 9c06ee8)
 BAD_CLOCK = (100.0, 3, 150.0)    # bad_clocks_s_rank_m: the third strongest at 100 s, 150 m, healthy
 GRAPH_DURATION_S = 225.0         # insgps run --duration: the drive's first epoch is ~1 s after its start
 

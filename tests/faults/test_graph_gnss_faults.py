@@ -4,8 +4,8 @@ The session's one shared ``insgps run --simulate --record`` (tests/conftest.py `
 schedule in tests/faults/ros.py): the simulated receivers (nodes/sim_receivers.py, config/gnss_sim.yaml
 fault keys) put the faults into the UBX and RTCM 3 bytes the gps_parser reads, and the five nodes run
 as processes over DDS. Asserted from the recorded bag against the simulation's truth (the drive of the
-run's simulation.yaml), seconds from the first epoch, in this order (the base loss last: the bad
-clock's damage, a filter bug, outlasts it). Accuracy from the filter's result per epoch (the real-time
+run's simulation.yaml), seconds from the first epoch, in this order (the base loss last: a bad
+clock accepted in single-receiver mode would spoil what follows). Accuracy from the filter's result per epoch (the real-time
 INS only while it coasts: on a loaded machine the ekf can fall behind real time, and its corrections
 then arrive too old for the mechanization):
 
@@ -18,10 +18,9 @@ then arrive too old for the mechanization):
 - a 50 m pseudorange blunder on one satellite: gated out, nothing moves;
 - the reference satellite (the strongest) sets: DGPS goes on without it, no step beyond 3 sigma;
 - a healthy-flagged broadcast clock 150 m off (both receivers relay it): the graph's ephemerides carry
-  it; the DDs cancel it (inside 3 sigma while DGPS-aided); in single-receiver mode the filter does not
-  reject it (a known filter bug, tests/faults/test_gnss_faults.py: strict xfail, here too): the
-  position jumps, every later single-receiver row is gated (ins-free for the rest of the base loss)
-  and the error is still 5 sigma 5 s after DGPS is back.
+  it; the DDs cancel it (inside 3 sigma while DGPS-aided); in single-receiver mode the filter rejects
+  it (main 9c06ee8's w-test; before it the position jumped 7 m, every later single-receiver row was
+  gated, ins-free for the rest of the base loss, and the error was 5 sigma 5 s after DGPS was back).
 
 The same faults at 10, 30 and 60 s outages on the filter objects faster than real time:
 tests/faults/test_gnss_faults.py.
@@ -155,7 +154,7 @@ def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
     a, b = BASE_LOST
     assert not _observations(run, "master", a, b)
     assert len(_observations(run, "master", b, b + 10.0)) >= 8  # the stream is back
-    # single-receiver updates at once (then, with the bad broadcast clock, none: the xfail below)
+    # single-receiver updates at once (all through it, with the bad broadcast clock in: below)
     modes = [m.mode for m in _gnss(run, a, b)]
     assert modes and "ins-dgps" not in modes and "ins-spp" in modes, modes
     back = _gnss(run, b + 3.0, 1e9)
@@ -254,18 +253,14 @@ def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRu
     assert np.all(z[:2] < 3.0) and horizontal < 2.5, (z, horizontal)
 
 
-BUG = ("filter bug (tests/faults/test_gnss_faults.py, the same in the live graph): in single-receiver mode "
-       "the filter accepts a satellite whose broadcast clock is 150 m off (healthy flag)")
-
-
-@pytest.mark.xfail(strict=True, reason=BUG)
 def test_a_bad_broadcast_clock_is_rejected_in_single_receiver_mode(run: GraphRun, filt: Filt) -> None:
     a, b = BASE_LOST
-    # single-receiver updates all through the base loss (with the bug: ins-free after two epochs)
+    # single-receiver updates all through the base loss (before main 9c06ee8's w-test: ins-free
+    # after two epochs)
     modes = [m.mode for m in _gnss(run, a, b)]
     assert len(modes) >= 0.8 * (b - a) and set(modes) == {"ins-spp"}, modes
-    # and the error small again 5 s after the base is back (with the bug: the 7 m jump, 5 sigma,
-    # is still there: 2.8 m east with a 0.5 m sigma)
+    # and the error small again 5 s after the base is back (before the fix: the 7 m jump, 5 sigma,
+    # was still there: 2.8 m east with a 0.5 m sigma)
     i_back = filt.at(b + 5.0)
     assert np.hypot(filt.err[i_back, 0], filt.err[i_back, 1]) < 2.5, filt.err[i_back]
     assert np.all(np.abs(filt.err[i_back]) < 3.0 * filt.sig[i_back]), (filt.err[i_back], filt.sig[i_back])
