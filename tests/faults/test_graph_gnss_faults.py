@@ -5,9 +5,9 @@ schedule in tests/faults/ros.py): the simulated receivers (nodes/sim_receivers.p
 fault keys) put the faults into the UBX and RTCM 3 bytes the gps_parser reads, and the five nodes run
 as processes over DDS. Asserted from the recorded bag against the simulation's truth (the drive of the
 run's simulation.yaml), seconds from the first epoch, in this order (the base loss last: a bad
-clock accepted in single-receiver mode would spoil what follows). Accuracy from the filter's result per epoch (the real-time
-INS only while it coasts: on a loaded machine the ekf can fall behind real time, and its corrections
-then arrive too old for the mechanization):
+clock accepted in single-receiver mode would spoil what follows). Accuracy from the filter's result
+per epoch (the real-time INS only while it coasts: on a loaded machine the ekf can fall behind real
+time, and its corrections then arrive too old for the mechanization):
 
 - a 30 s remote outage (a tunnel: epochs without satellites, no heading): no GNSS update, the INS
   coasts, its covariance grows, what it drifted is inside 3 sigma, and so is the jump at recovery
@@ -159,7 +159,7 @@ def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
     assert modes and "ins-dgps" not in modes and "ins-spp" in modes, modes
     back = _gnss(run, b + 3.0, 1e9)
     assert back and all(m.mode == "ins-dgps" for m in back), [m.mode for m in back]
-    # (how small the error is again after it: with the bad broadcast clock in, the xfail below)
+    # (how small the error is again after it, with the bad broadcast clock in: below)
     print(f"\nbase lost {b - a:.0f} s: modes {sorted(set(modes))}, DGPS again {len(back)} epochs after it")
 
 
