@@ -30,23 +30,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from insgps_ros.io.gnss_files import load_gps_ephemerides
 from insgps_ros.nav import earth
 from insgps_ros.nav.gnss import faults as gf
-from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-from insgps_ros.nav.gnss.simulate import simulate
 from insgps_ros.nav.gpstime import NS_PER_S
-from insgps_ros.nav.imu.motionpak import MotionPakSimulator
-from insgps_ros.nav.imu.motionpak import simulate as imu_simulate
-from insgps_ros.nav.live.drive import build_drive
 from insgps_ros.nav.live.filter import LiveFilter, LiveSettings
-from insgps_ros.nav.live.realtime import Correction, RealtimeIns
+from insgps_ros.nav.live.realtime import RealtimeIns
 from insgps_ros.nav.live.rows import RowBuilder
-from insgps_ros.params.gnss import load_gnss_settings
-from insgps_ros.params.gnss_sim import load_simulation_config
-from insgps_ros.params.imu_sampler import load_channels
-from insgps_ros.params.imu_sim import load_motionpak_model
-from tests.conftest import SHARED_DATA
+from tests.nav.live.helpers import feed, simulated_drive
 from tests.nav.live.test_live import LEVER, _compensator, _gnss_inputs, _options
 
 MINUTES = 7.0
@@ -60,20 +50,8 @@ BAD_EPH_M = 150.0
 
 @pytest.fixture(scope="module")
 def run() -> dict[str, object]:
-    nav = SHARED_DATA / "static_pair" / "base.nav"
-    if not nav.is_file():
-        pytest.skip(f"real broadcast ephemerides {nav} are absent")
-    ephs = load_gps_ephemerides(nav)
-    toes = sorted(e.toe_gps_ns for e in ephs)
-    epoch = toes[len(toes) // 2] // NS_PER_S * NS_PER_S
-    drive = build_drive(epoch, 35.1347, 136.9776, 105.0, (300.0, 400.0, 0.0), 45.0, MINUTES, LEVER)
-    settings = load_gnss_settings()
-    n = int(MINUTES * 60) - 2
-    gnss = simulate(EphemerisStore(settings.ephemeris, ephs), settings.solver.klobuchar_default,
-                    load_simulation_config(), epoch + NS_PER_S, n, drive.antenna, drive.base_pos_e)
-    channels, daq = load_channels()
-    imu = MotionPakSimulator(load_motionpak_model(), channels, daq, power_on_gps_ns=epoch - 1800 * NS_PER_S)
-    blocks = list(imu_simulate(drive.trajectory, imu, block_samples=64))
+    sim = simulated_drive(MINUTES, LEVER)
+    ephs, epoch, drive, settings, gnss = sim.ephs, sim.epoch, sim.drive, sim.settings, sim.gnss
     # the satellites: the highest at SET_AT (the DD reference) sets; another gets a bad clock
     at = next(e for e in gnss.remote if e.gps_ns >= epoch + SET_AT * NS_PER_S)
     by_cn0 = sorted(at.observations, key=lambda o: -o.cn0_dbhz)
@@ -94,25 +72,7 @@ def run() -> dict[str, object]:
     lf = LiveFilter(options, _gnss_inputs(sc, [], []), RowBuilder(_compensator(), 120.0),
                     LiveSettings(max_master_wait_s=2.0, hold_s=0.2))
     rt = RealtimeIns(_compensator(), options.filter, options.strapdown, history_s=90.0, aided_timeout_s=3.0)
-    ri = mi = 0
-    results, outputs = [], []
-    for times, volts in blocks:
-        now = int(times[-1])
-        while ri < len(remote) and remote[ri].gps_ns + 150_000_000 <= now:
-            lf.add_remote(remote[ri])
-            ri += 1
-        while mi < len(master) and master[mi].gps_ns + 400_000_000 <= now:
-            lf.add_master(master[mi])
-            mi += 1
-        lf.add_samples(times, volts)
-        rt.add_samples(times, volts)
-        new = lf.step()
-        results += new
-        if new:
-            r = new[-1]
-            rt.apply(Correction(len(results), r.gps_ns, r.state.pos_e, r.state.vel_e, r.state.q_e_b,
-                                r.covariance, r.gyro_drift_b, r.accel_bias_b))
-        outputs += rt.outputs()
+    results, outputs = feed(lf, rt, sim.blocks, remote, master)
     t = np.array([o.gps_ns for o in outputs])
     truth = drive.trajectory.sample_gps(t)
     rot = earth.dcm_e_l(truth.lat_rad[0], truth.lon_rad[0])

@@ -88,6 +88,28 @@ def _recorded_samples(bag: Path) -> int:
         return 0
 
 
+# thresholds far below the nominal rates: a loaded test machine slows the graph, the test is
+# whether the topics cross between the namespaces
+CROSSED = {"/insgps/imu/raw": 200, "/insgps/imu": 64, "/insgps/fix": 3}
+
+
+def _enough(counts: dict[str, int]) -> bool:
+    return all(counts.get(topic, 0) > n for topic, n in CROSSED.items())
+
+
+def _recorded_counts(bag: Path, topics: dict[str, int]) -> dict[str, int]:
+    """Messages per topic in the bag so far (the recorder's open split, up to its last whole message)."""
+    from insgps_ros.io.bags.reader import open_bag
+
+    counts = dict.fromkeys(topics, 0)
+    try:
+        for m in open_bag(bag).messages(set(topics)):
+            counts[m.topic] += 1
+    except Exception:  # not written yet, or caught mid-split
+        pass
+    return counts
+
+
 def _bag_blocks(bag: Path) -> np.ndarray:
     from rosbags.rosbag2 import Reader
 
@@ -156,11 +178,11 @@ def test_ten_minutes_at_640_hz_lose_no_sample(ros_domain_env: dict[str, str], tm
             )
         )
     try:
-        time.sleep(8.0 + 600.0 / 5.0 + 15.0)  # lead + 10 simulated minutes + margin
+        time.sleep(8.0 + 600.0 / 5.0)  # lead + 10 simulated minutes
         # a loaded machine runs the 5x simulation late (the DAQ buffer holds what the sampler has
         # not published yet, and an overrun is flagged): wait for the recorded samples, not the
         # wall clock, to reach 10 minutes
-        deadline = time.monotonic() + 180.0
+        deadline = time.monotonic() + 195.0
         while _recorded_samples(bag) < 600 * 640 and time.monotonic() < deadline:
             time.sleep(5.0)
         dead = {p.args[2] if len(p.args) > 2 else "?": p.returncode for p in procs if p.poll() is not None}
@@ -276,20 +298,11 @@ def test_graph_split_over_two_network_namespaces(ros_domain_env: dict[str, str],
                 )
             )
         try:
-            # processes start slowly on a loaded machine: measure from when all nodes are up
-            marks = {
-                "timebase": "PPS simulated",
-                "imu_sampler": "DAQ simulated",
-                "gps_parser": "receivers:",
-                "mechanization": "rcl",
-                "ekf": "rcl",
-            }
-            deadline = time.monotonic() + 180.0
-            while time.monotonic() < deadline and not all(
-                m in (run / "logs" / f"{n}.log").read_text() for n, m in marks.items()
-            ):
-                time.sleep(0.5)
-            time.sleep(50.0)
+            # until the navigation outputs made in B from A's data are in the bag (processes start
+            # slowly on a loaded machine; the deadline is the old fixed wait: 180 s to start, 50 s)
+            deadline = time.monotonic() + 230.0
+            while time.monotonic() < deadline and not _enough(_recorded_counts(bag, CROSSED)):
+                time.sleep(2.0)
         finally:
             _stop(procs[1:])
             _stop(procs[:1])
@@ -301,11 +314,8 @@ def test_graph_split_over_two_network_namespaces(ros_domain_env: dict[str, str],
         logs = "".join(
             f"\n--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted((run / "logs").glob("*.log"))
         )
-        # thresholds far below the nominal rates: a loaded test machine slows the graph, the test
-        # is whether the topics cross between the namespaces
-        assert counts.get("/insgps/imu/raw", 0) > 200, (counts, logs)  # from namespace A
-        assert counts.get("/insgps/imu", 0) > 64, (counts, logs)  # made in B from A's samples
-        assert counts.get("/insgps/fix", 0) > 3, (counts, logs)  # B's filter on A's receivers
+        # raw blocks from namespace A, Imu made in B from A's samples, B's filter on A's receivers
+        assert _enough(counts), (counts, logs)
     finally:
         for ns in (ns_a, ns_b):
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)

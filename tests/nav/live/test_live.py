@@ -13,26 +13,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from insgps_ros.io.gnss_files import load_gps_ephemerides
 from insgps_ros.nav import earth
 from insgps_ros.nav.filter import measurements as meas
 from insgps_ros.nav.filter import process as pr
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
-from insgps_ros.nav.gnss.simulate import simulate
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.imu.compensation import ImuCompensator
-from insgps_ros.nav.imu.motionpak import MotionPakSimulator
-from insgps_ros.nav.imu.motionpak import simulate as imu_simulate
-from insgps_ros.nav.live.drive import build_drive
 from insgps_ros.nav.live.filter import LiveFilter, LiveSettings
-from insgps_ros.nav.live.realtime import Correction, RealtimeIns
+from insgps_ros.nav.live.realtime import RealtimeIns
 from insgps_ros.nav.live.rows import RowBuilder
 from insgps_ros.params import ekf as ekf_params
-from insgps_ros.params.gnss import load_gnss_settings
-from insgps_ros.params.gnss_sim import load_simulation_config
 from insgps_ros.params.imu_sampler import load_channels
-from insgps_ros.params.imu_sim import load_motionpak_model
 from insgps_ros.params.mechanization import load_mechanization
+from tests.nav.live.helpers import feed, simulated_drive
 
 LEVER = np.array([0.3, 1.2, 1.4])
 MINUTES = 3.0
@@ -40,30 +33,8 @@ MINUTES = 3.0
 
 @pytest.fixture(scope="module")
 def scenario() -> dict[str, object]:
-    from tests.conftest import SHARED_DATA
-
-    nav = SHARED_DATA / "static_pair" / "base.nav"
-    if not nav.is_file():
-        pytest.skip(f"real broadcast ephemerides {nav} are absent")
-    ephs = load_gps_ephemerides(nav)
-    toes = sorted(e.toe_gps_ns for e in ephs)
-    epoch = toes[len(toes) // 2] // NS_PER_S * NS_PER_S
-    drive = build_drive(epoch, 35.1347, 136.9776, 105.0, (300.0, 400.0, 0.0), 45.0, MINUTES, LEVER)
-    settings = load_gnss_settings()
-    store = EphemerisStore(settings.ephemeris, ephs)
-    n = int(MINUTES * 60) - 2
-    gnss = simulate(
-        store,
-        settings.solver.klobuchar_default,
-        load_simulation_config(),
-        epoch + NS_PER_S,
-        n,
-        drive.antenna,
-        drive.base_pos_e,
-    )
-    channels, daq = load_channels()
-    imu = MotionPakSimulator(load_motionpak_model(), channels, daq, power_on_gps_ns=epoch - 1800 * NS_PER_S)
-    blocks = list(imu_simulate(drive.trajectory, imu, block_samples=64))
+    sim = simulated_drive(MINUTES, LEVER)
+    epoch, n, drive = sim.epoch, sim.n_epochs, sim.drive
     # dual-antenna headings at 1 Hz: the body heading plus 0.2 deg white noise (Table 7.1's 3DF)
     t_h = epoch + NS_PER_S * np.arange(1, n + 1, dtype=np.int64)
     rng = np.random.default_rng(3)
@@ -74,11 +45,11 @@ def scenario() -> dict[str, object]:
         for t, h in zip(t_h, truth.heading_rad, strict=True)
     ]
     return {
-        "ephs": ephs,
+        "ephs": sim.ephs,
         "drive": drive,
-        "gnss": gnss,
-        "blocks": blocks,
-        "settings": settings,
+        "gnss": sim.gnss,
+        "blocks": sim.blocks,
+        "settings": sim.settings,
         "headings": headings,
     }
 
@@ -136,39 +107,7 @@ def test_live_matches_the_offline_forward_filter_and_the_truth(scenario: dict[st
     remote = list(gnss.remote)  # type: ignore[attr-defined]
     master = list(gnss.master)  # type: ignore[attr-defined]
     headings = list(sc["headings"])  # type: ignore[call-overload]
-    ri = mi = hi = 0
-    results = []
-    outputs = []
-    for times, volts in sc["blocks"]:  # type: ignore[attr-defined]
-        now = int(times[-1])
-        while ri < len(remote) and remote[ri].gps_ns + 150_000_000 <= now:
-            lf.add_remote(remote[ri])
-            ri += 1
-        while mi < len(master) and master[mi].gps_ns + 400_000_000 <= now:
-            lf.add_master(master[mi])
-            mi += 1
-        while hi < len(headings) and headings[hi].gps_ns + 150_000_000 <= now:
-            lf.add_heading(headings[hi])
-            hi += 1
-        lf.add_samples(times, volts)
-        rt.add_samples(times, volts)
-        new = lf.step()
-        results += new
-        if new:  # a batch (the catch-up after initialization): the newest supersedes the others
-            r = new[-1]
-            rt.apply(
-                Correction(
-                    len(results),
-                    r.gps_ns,
-                    r.state.pos_e,
-                    r.state.vel_e,
-                    r.state.q_e_b,
-                    r.covariance,
-                    r.gyro_drift_b,
-                    r.accel_bias_b,
-                )
-            )
-        outputs += rt.outputs()
+    results, outputs = feed(lf, rt, sc["blocks"], remote, master, headings)  # type: ignore[arg-type]
     assert results and results[0].kind == "start"
     assert sum(r.kind == "gnss" for r in results) > 0.9 * (len(remote) - options.levelling_max_s)
     assert rt.counts["corrections_too_old"] == 0
