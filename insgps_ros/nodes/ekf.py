@@ -131,8 +131,8 @@ class EkfApp:
         self.updates: dict[str, int] = {}
         self.gated: dict[str, int] = {}
         node = ctx.node
-        self.pub_corr = node.create_publisher(FilterCorrection, topics.CORRECTION, qos.EVENTS)
-        self.pub_fix = node.create_publisher(NavSatFix, topics.FIX, qos.EVENTS)
+        self.pub_corr = node.create_publisher(FilterCorrection, topics.CORRECTION, qos.EPOCH_OUTPUTS)
+        self.pub_fix = node.create_publisher(NavSatFix, topics.FIX, qos.EPOCH_OUTPUTS)
         node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
         self.input_subs = [
             node.create_subscription(ObservationEpoch, topics.REMOTE_OBS, self._on_remote, qos.INPUTS),

@@ -70,7 +70,7 @@ class MechanizationApp:
         self.pub_imu = node.create_publisher(Imu, topics.IMU, qos.SENSOR)
         self.pub_odom = node.create_publisher(Odometry, topics.ODOMETRY, qos.SENSOR)
         node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
-        node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction, qos.EVENTS)
+        node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction, qos.EPOCH_OUTPUTS)
         self.diagnostics = Diagnostics(ctx, self._report)
 
     def _on_block(self, msg: Any) -> None:

@@ -12,8 +12,11 @@
   slows the sampler down, whose DAQ buffer then absorbs it or reports the overrun (flagged in the
   blocks, counted in diagnostics) rather than a silent loss. Measured: with KEEP_LAST the
   10-minute test lost a block on a loaded machine.
-- :data:`EVENTS` — per-epoch messages (observations, corrections, fixes, clock models): reliable,
-  keep last 50.
+- :data:`EVENTS` — per-epoch messages (observations, clock models, headings): reliable, keep last 50.
+- :data:`EPOCH_OUTPUTS` — the ekf's per-epoch outputs (FilterCorrection, NavSatFix): reliable, keep
+  last 1000, because the ekf publishes its catch-up batch at once (every epoch of the levelling:
+  60 at 1 Hz with the shipped ``levelling_max_s``); with 50 the recorder of a replay on a loaded
+  machine lost epochs 1-10 of such a batch (measured in a fresh-clone CI run at load ~10).
 - :data:`INPUTS` / :data:`LATCHED_INPUTS` — how the ekf *subscribes* to the per-epoch inputs
   (observations, headings) and the ephemerides: reliable and KEEP_ALL on the reader side, so
   messages that arrive while the node is busy (a burst after a stall; a bag played faster than
@@ -55,6 +58,7 @@ def _reliable(durability: DurabilityPolicy, depth: int | None) -> Any:
 SENSOR = _reliable(DurabilityPolicy.VOLATILE, depth=1000)
 RAW = _reliable(DurabilityPolicy.VOLATILE, depth=None)
 EVENTS = _reliable(DurabilityPolicy.VOLATILE, depth=50)
+EPOCH_OUTPUTS = _reliable(DurabilityPolicy.VOLATILE, depth=1000)
 LATCHED = _reliable(DurabilityPolicy.TRANSIENT_LOCAL, depth=64)
 # The ekf's readers of EVENTS / LATCHED writers: same reliability and durability, queue everything.
 INPUTS = _reliable(DurabilityPolicy.VOLATILE, depth=None)

@@ -27,6 +27,8 @@ QOS_OF = {
     topics.KEPLER_EPHEMERIS: qos.LATCHED,
     topics.GLONASS_EPHEMERIS: qos.LATCHED,
     topics.RAW_IMU: qos.RAW,
+    topics.CORRECTION: qos.EPOCH_OUTPUTS,
+    topics.FIX: qos.EPOCH_OUTPUTS,
     topics.INS_STATE: qos.SENSOR,
     topics.IMU: qos.SENSOR,
     topics.ODOMETRY: qos.SENSOR,

@@ -68,7 +68,9 @@ def test_tags_against_truth_with_a_live_paced_timebase() -> None:
 
     thread = threading.Thread(target=edges, daemon=True)
     thread.start()
-    daq = _daq(world, clock)
+    # the whole run's buffer: at 25x the shipped 2 s are 80 ms of wall time, and a loaded machine
+    # stalls this reader longer (CI lost 57 samples at load ~10); overruns have their own test below
+    daq = _daq(world, clock, buffer_s=40.0)
     tagger = SampleTagger(TaggerSettings(), simulated=True)
     start = daq.start()
     tagger.on_segment(start)
