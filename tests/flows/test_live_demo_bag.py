@@ -4,6 +4,7 @@ live run's corrections back, and forward and smoothed solutions meet the simulat
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -30,12 +31,32 @@ def replayed() -> object:
     return replay(BAG, None)
 
 
+def _run_config(tmp_path: Path) -> Path:
+    """The run's parameter values over today's shipped files: a key main added since the recording
+    takes today's value (bags/README.md lists them), a key main removed is dropped, every value the
+    run had is kept."""
+    folder = tmp_path / "config"
+    shutil.copytree(ROOT / "config", folder)
+    for path in sorted((RUN / "config").glob("*.yaml")):
+        today = folder / path.name
+        if not today.is_file():
+            continue
+        doc = yaml.safe_load(today.read_text())
+        for node, body in yaml.safe_load(path.read_text()).items():
+            shipped = doc.get(node, {}).get("ros__parameters")
+            if shipped is None:
+                continue
+            shipped.update({k: v for k, v in body["ros__parameters"].items() if k in shipped})
+        today.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return folder
+
+
 def _truth(tmp_path: Path) -> object:
-    """The simulated drive of the run (its simulation.yaml, pointed at the shipped run config)."""
+    """The simulated drive of the run (its simulation.yaml, pointed at the run's config values)."""
     from insgps_ros.params.simulation import load_drive, load_simulation
 
     doc = yaml.safe_load((RUN / "simulation.yaml").read_text())
-    doc["simulation"]["ros__parameters"]["config_dir"] = str(RUN / "config")
+    doc["simulation"]["ros__parameters"]["config_dir"] = str(_run_config(tmp_path))
     sim_file = tmp_path / "simulation.yaml"
     sim_file.write_text(yaml.safe_dump(doc))
     return load_drive(load_simulation(sim_file)).trajectory
