@@ -57,17 +57,14 @@ def _cpu_s(pid: int) -> float | None:
 
 
 def _blocks_per_minute(bag: Path, t0_ns: int, minutes: int) -> list[dict[str, int]]:
-    from rosbags.rosbag2 import Reader
+    from insgps_ros.io.bags.reader import open_bag
+    from insgps_ros.nodes import topics
 
-    from insgps_ros.io.bags.typestore import typestore
-
-    store = typestore()
+    reader = open_bag(bag)  # also reads a bag cut short (a recorder that died in the run)
     rows = []
-    with Reader(bag) as reader:
-        for conn, t, raw in reader.messages():
-            if conn.topic == "/insgps/imu/raw":
-                m = store.deserialize_cdr(raw, conn.msgtype)
-                rows.append((t, m.sequence, m.first_sample_index, m.num_samples))
+    for msg in reader.messages({topics.RAW_IMU}):
+        m = reader.deserialize(msg)
+        rows.append((msg.log_time_ns, m.sequence, m.first_sample_index, m.num_samples))
     a = np.array(rows, dtype=np.int64)
     out = []
     for k in range(minutes):

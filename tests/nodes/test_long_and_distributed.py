@@ -111,17 +111,14 @@ def _recorded_counts(bag: Path, topics: dict[str, int]) -> dict[str, int]:
 
 
 def _bag_blocks(bag: Path) -> np.ndarray:
-    from rosbags.rosbag2 import Reader
+    from insgps_ros.io.bags.reader import open_bag
+    from insgps_ros.nodes import topics
 
-    from insgps_ros.io.bags.typestore import typestore
-
-    store = typestore()
+    reader = open_bag(bag)
     rows = []
-    with Reader(bag) as reader:
-        for conn, _, raw in reader.messages():
-            if conn.topic == "/insgps/imu/raw":
-                m = store.deserialize_cdr(raw, conn.msgtype)
-                rows.append((m.sequence, m.first_sample_index, m.num_samples, m.status))
+    for msg in reader.messages({topics.RAW_IMU}):
+        m = reader.deserialize(msg)
+        rows.append((m.sequence, m.first_sample_index, m.num_samples, m.status))
     return np.array(rows, dtype=np.int64)
 
 
