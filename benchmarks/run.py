@@ -13,6 +13,7 @@ with the checkout's ``.venv/bin/python`` (``make setup`` creates it).
 
 from __future__ import annotations
 
+import argparse
 import datetime as dt
 import importlib.util
 import json
@@ -47,14 +48,31 @@ def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> 
     return out
 
 
+def _parse(argv: list[str], known: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="benchmarks/run.py",
+        description="Run the benchmarks, print their figures and save them (benchmarks/runs/<name>.json).",
+        epilog=f"known benchmarks: {', '.join(known)}")
+    parser.add_argument("names", nargs="*", metavar="NAME", help="benchmarks to run (default: all)")
+    parser.add_argument("--update-results", action="store_true",
+                        help="write the committed reference benchmarks/results/<name>.json instead")
+    return parser.parse_args(argv)
+
+
+def _load_average() -> list[float]:
+    # Saved beside every figure: this 2-core machine is shared, and wall times follow its load.
+    return [round(v, 2) for v in os.getloadavg()]
+
+
 def main(argv: list[str]) -> int:
-    update = "--update-results" in argv
-    wanted = {a for a in argv if not a.startswith("--")}
+    known = sorted(p.stem[len("bench_"):] for p in HERE.glob("bench_*.py"))
+    args = _parse(argv, known)
+    update = args.update_results
+    wanted = set(args.names)
     results_dir = HERE / "results"
     runs_dir = HERE / "runs"
     target = results_dir if update else runs_dir
     target.mkdir(exist_ok=True)
-    known = sorted(p.stem[len("bench_"):] for p in HERE.glob("bench_*.py"))
     unknown = sorted(wanted - set(known))
     if unknown:
         print(f"benchmarks/run.py: no benchmark named {', '.join(unknown)}; known: {', '.join(known)}",
@@ -70,6 +88,7 @@ def main(argv: list[str]) -> int:
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         print(f"== {name}", flush=True)
+        load_start = _load_average()
         try:
             figures = module.run()
         except Exception as err:  # report and continue with the other benchmarks
@@ -80,7 +99,9 @@ def main(argv: list[str]) -> int:
             "benchmark": name,
             "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
             "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                        "processor": platform.processor() or platform.machine()},
+                        "processor": platform.processor() or platform.machine(),
+                        "load_avg_1_5_15_min_at_start": load_start,
+                        "load_avg_1_5_15_min_at_end": _load_average()},
             "figures": figures,
         }
         for key, value in figures.items():

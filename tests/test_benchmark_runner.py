@@ -38,3 +38,30 @@ def test_runs_outside_the_venv() -> None:
     assert result.returncode == 2, result.stderr        # the runner got as far as checking the name
     assert "insgps_ros is not importable here; using" in result.stderr
     assert "no benchmark named no-such-benchmark; known: " in result.stderr and "rinex" in result.stderr
+
+
+def test_help_and_unknown_options_run_nothing(tmp_path: Path) -> None:
+    """``--help`` prints the usage and an unknown option is refused; neither runs a benchmark
+    (2026-12-20: ``run.py --help`` ran the bags benchmark for five minutes)."""
+    bench = tmp_path / "benchmarks"
+    bench.mkdir()
+    shutil.copy(ROOT / "benchmarks" / "run.py", bench / "run.py")
+    (bench / "bench_dummy.py").write_text("def run():\n    raise SystemExit('the benchmark ran')\n")
+    shown = subprocess.run([sys.executable, str(bench / "run.py"), "--help"], capture_output=True, text=True,
+                           timeout=60)
+    assert shown.returncode == 0 and "known benchmarks: dummy" in shown.stdout
+    refused = subprocess.run([sys.executable, str(bench / "run.py"), "--updat-results"], capture_output=True,
+                             text=True, timeout=60)
+    assert refused.returncode == 2 and "unrecognized arguments: --updat-results" in refused.stderr
+    assert "the benchmark ran" not in shown.stderr + refused.stderr
+    assert not (bench / "runs").exists()
+
+
+def test_saves_the_load_average(tmp_path: Path) -> None:
+    bench = tmp_path / "benchmarks"
+    bench.mkdir()
+    shutil.copy(ROOT / "benchmarks" / "run.py", bench / "run.py")
+    (bench / "bench_dummy.py").write_text("def run():\n    return {'a': 1}\n")
+    subprocess.run([sys.executable, str(bench / "run.py")], check=True, capture_output=True, timeout=60)
+    machine = json.loads((bench / "runs" / "dummy.json").read_text())["machine"]
+    assert len(machine["load_avg_1_5_15_min_at_start"]) == 3 and len(machine["load_avg_1_5_15_min_at_end"]) == 3
