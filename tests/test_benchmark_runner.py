@@ -64,4 +64,5 @@ def test_saves_the_load_average(tmp_path: Path) -> None:
     (bench / "bench_dummy.py").write_text("def run():\n    return {'a': 1}\n")
     subprocess.run([sys.executable, str(bench / "run.py")], check=True, capture_output=True, timeout=60)
     machine = json.loads((bench / "runs" / "dummy.json").read_text())["machine"]
-    assert len(machine["load_avg_1_5_15_min_at_start"]) == 3 and len(machine["load_avg_1_5_15_min_at_end"]) == 3
+    assert len(machine["load_avg_1_5_15_min_at_start"]) == 3
+    assert len(machine["load_avg_1_5_15_min_at_end"]) == 3
