@@ -14,6 +14,10 @@ frames skipped and counted, never fatal). Published:
 A source that fails or ends (an unplugged receiver, a dropped TCP connection, a caster restart) is
 reopened after ``reconnect_delay_s``; a ``file:`` source is read once. Diagnostics per role: bytes,
 records by kind, what the decoders skipped, reconnections, the last error.
+
+With ``wait_for_recorder`` (``insgps run --record``) the sources are read and decoded from the
+start, and the records are held in memory, in order, until the recorder's subscriptions to every
+topic above are matched (:mod:`.recorder_wait`); then they go out, and every later one at once.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from insgps_ros.nav.gnss.types import (
     TimePulse,
 )
 from insgps_ros.nodes import convert, qos, topics
+from insgps_ros.nodes.recorder_wait import RecorderWait
 from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, publish, run_node
 from insgps_ros.params import gps_parser as spec
 
@@ -78,6 +83,17 @@ class ParserApp:
         # or simulated mission, a machine without NTP)
         self.reference_ns: int | None = None
         node.create_subscription(ClockModel, topics.CLOCK_MODEL, self._on_clock, qos.EVENTS)
+        # decoded records held, in order, until the recorder listens (insgps run --record)
+        self.hold_lock = threading.Lock()
+        self.held: list[tuple[str, Any]] | None = []
+        self.recorder_wait = RecorderWait(
+            ctx,
+            {topics.REMOTE_OBS: self.pub_remote, topics.MASTER_OBS: self.pub_master,
+             topics.EPHEMERIS: self.pub_eph, topics.KEPLER_EPHEMERIS: self.pub_kepler,
+             topics.GLONASS_EPHEMERIS: self.pub_glonass, topics.HEADING: self.pub_heading,
+             topics.RECEIVER_FIX: self.pub_fix},
+            on_open=self._release_held,
+        )
         self.threads = []
         for role in ROLES:
             port = self.settings.port(role)
@@ -160,6 +176,26 @@ class ParserApp:
                     return
 
     def _publish(self, role: str, record: Any) -> None:
+        """Publish a decoded record, or hold it while the recorder wait lasts (:mod:`.recorder_wait`)."""
+        if isinstance(record, ObservationEpoch) and record.role is ReceiverRole.REMOTE:
+            # the other roles' week resolution needs GPS time now, not when the held records go out
+            self.reference_ns = self.reference_ns or record.gps_ns
+        with self.hold_lock:
+            if self.held is not None:
+                self.held.append((role, record))
+                return
+        self._publish_now(role, record)
+
+    def _release_held(self) -> None:
+        """The recorder wait has ended: what was held goes out in the order it was decoded."""
+        with self.hold_lock:
+            held, self.held = self.held or [], None
+            if held:
+                self.ctx.log.info(f"publishing the {len(held)} records decoded during the recorder wait")
+            for role, record in held:
+                self._publish_now(role, record)
+
+    def _publish_now(self, role: str, record: Any) -> None:
         counts = self.counts[role]
         if isinstance(record, ObservationEpoch):
             if record.role is ReceiverRole.MASTER:
@@ -170,7 +206,6 @@ class ParserApp:
                     self.pub_master, convert.observation_epoch(record, convert.leap_seconds(record.gps_ns))
                 )
             elif record.role is ReceiverRole.REMOTE:
-                self.reference_ns = self.reference_ns or record.gps_ns
                 publish(
                     self.pub_remote, convert.observation_epoch(record, convert.leap_seconds(record.gps_ns))
                 )
@@ -227,6 +262,7 @@ class ParserApp:
                 values.update({f"{role}.skipped.{k}": v for k, v in decoder.skipped().items()})
             if role in self.errors:
                 values[f"{role}.last_error"] = self.errors[role]
+        values["recorder_wait"] = self.recorder_wait.state
         connected = [r for r in self.counts if r in self.sources]
         missing = [r for r in self.counts if r not in self.sources]
         level = Diagnostics.OK if not missing else Diagnostics.WARN
@@ -237,6 +273,7 @@ class ParserApp:
 
     def close(self) -> None:
         self.stop.set()
+        self.recorder_wait.close()
         for source in list(self.sources.values()):
             with contextlib.suppress(OSError, DataError):  # a port that already failed
                 source.close()

@@ -6,6 +6,9 @@ timebase's latest ``ClockModel`` (subscribed; the model is the local clock's, so
 on the timebase's host), sequence numbers and overrun/unlocked status bits, and each becomes one
 ``insgps_msgs/RawImuBlock`` (volts, SENSOR QoS). Diagnostics: blocks, samples, lost samples,
 overruns, restarts, blocks stamped unlocked, blocks waiting for a clock model, the measured rate.
+With ``wait_for_recorder`` (``insgps run --record``) the DAQ starts only once the recorder's
+subscription is matched (:mod:`.recorder_wait`: before ``backend.start()``, so the simulated DAQ
+counts no gap and a nidaqmx task is not started yet).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from insgps_ros.io.errors import DataError
 from insgps_ros.io.timing.clocks import LocalClock, MonotonicClock, SimulatedLocalClock
 from insgps_ros.nav.timing.discipline import ClockEstimate
 from insgps_ros.nodes import convert, qos, topics
+from insgps_ros.nodes.recorder_wait import RecorderWait
 from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, publish, run_node
 from insgps_ros.params import imu_sampler as spec
 
@@ -72,6 +76,7 @@ class SamplerApp:
         self.rate_window: list[tuple[float, int]] = []
         self.pub = ctx.node.create_publisher(RawImuBlock, topics.RAW_IMU, qos.RAW)
         ctx.node.create_subscription(ClockModel, topics.CLOCK_MODEL, self._on_clock, qos.EVENTS)
+        self.recorder_wait = RecorderWait(ctx, {topics.RAW_IMU: self.pub})
         self.thread = threading.Thread(target=self._run, name="daq", daemon=True)
         self.thread.start()
         self.diagnostics = Diagnostics(ctx, self._report)
@@ -87,6 +92,10 @@ class SamplerApp:
             self.locked = msg.status == msg.STATUS_LOCKED
 
     def _run(self) -> None:
+        # with insgps run --record: the DAQ starts once the recorder listens (nodes/recorder_wait.py),
+        # so the wait is no gap (the first block is sequence 0, sample 0) and nothing is buffered
+        if not self.recorder_wait.wait(self.stop):
+            return
         try:
             self.tagger.on_segment(self.backend.start())
         except DataError as err:
@@ -156,7 +165,8 @@ class SamplerApp:
         if len(self.rate_window) >= 2:
             (t0, n0), (t1, n1) = self.rate_window[0], self.rate_window[-1]
             rate = (n1 - n0) / (t1 - t0) if t1 > t0 else rate
-        values: dict[str, Any] = {"backend": self.backend.name, "rate_hz": f"{rate:.1f}", **counts}
+        values: dict[str, Any] = {"backend": self.backend.name, "rate_hz": f"{rate:.1f}", **counts,
+                                  "recorder_wait": self.recorder_wait.state}
         if self.errors:
             values["last_error"] = self.errors[-1]
         lost = counts.get("lost_samples", 0) + counts.get("dropped_no_clock_samples", 0)
@@ -169,6 +179,7 @@ class SamplerApp:
 
     def close(self) -> None:
         self.stop.set()
+        self.recorder_wait.close()
         self.backend.close()
         self.thread.join(timeout=3.0)
 

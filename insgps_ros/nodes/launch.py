@@ -12,7 +12,11 @@
 3. Starts each node as its own process (``python -m insgps_ros.nodes.<node> --ros-args
    --params-file <config>/<node>.yaml -p ...``), logs in ``<run>/logs/<node>.log``, supervised by
    :class:`~.supervisor.Supervisor` (restart with a limit; a refused configuration is not restarted).
-   ``--record BAG``: the recorder process (:mod:`.recorder`) first, so it sees everything.
+   ``--record BAG``: the recorder process (:mod:`.recorder`) first, and the sensor nodes (timebase,
+   imu_sampler, gps_parser) with ``wait_for_recorder:=true``: none of them publishes before the
+   recorder's subscription to that topic is matched (:mod:`.recorder_wait`; the raw topics are
+   volatile, so a message sent before would be missing from the bag), at most their
+   ``recorder_wait_timeout_s``.
 4. A status line from the graph's ``/diagnostics`` (mode, satellites, IMU rate, clock status, position
    sigma, restarts): rewritten in place on a terminal, one log line every 10 s otherwise.
 5. Ctrl-C, SIGTERM, ``--duration`` or a node that could not be kept alive: stops everything (the
@@ -61,6 +65,7 @@ log = logging.getLogger("insgps.run")
 NODES = ("timebase", "imu_sampler", "gps_parser", "mechanization", "ekf")
 REPLAY_NODES = ("mechanization", "ekf")
 REALTIME_NODES = ("imu_sampler", "mechanization", "ekf")   # the nodes with params/realtime.py's keys
+SENSOR_NODES = ("timebase", "imu_sampler", "gps_parser")   # the raw inputs: params/recording.py's keys
 BEHIND_WARN_S = 2.0   # a replay whose nodes finish this long after the player did not keep up
 SIM_FILES = ("simulation.yaml", "receiver_sim.yaml", "gnss_sim.yaml", "imu_sim.yaml", "gnss.yaml")
 
@@ -381,6 +386,9 @@ def run(options: RunOptions) -> int:
                       " ".join(sorted(set(topics.TYPES) - raw)))
             _stop_sim(sim_proc)
             return 2
+        for name in SENSOR_NODES:  # their first messages wait for the recorder (nodes/recorder_wait.py)
+            if name in options.nodes:
+                overrides[name]["wait_for_recorder"] = True
         rec_argv = [sys.executable, "-m", "insgps_ros.nodes.recorder", "--out", str(options.record),
                     "--topics", *[t for t in sorted(topics.TYPES) if t not in options.record_skip]]
         if options.record_compress:

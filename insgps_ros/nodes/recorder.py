@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from insgps_ros.nodes.msgcheck import message_class
+    from insgps_ros.nodes.recorder_wait import RECORDER_NODE
 
     parser = argparse.ArgumentParser(prog="python -m insgps_ros.nodes.recorder")
     parser.add_argument("--out", type=Path, required=True, help="bag folder to create")
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     counts: dict[str, int] = {}
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
-    node: Any = Node("recorder")
+    node: Any = Node(RECORDER_NODE)  # the name the sensor nodes wait for (nodes/recorder_wait.py)
     for topic in args.topics:
         msgtype = topics.TYPES[topic]
         cls = message_class(msgtype)

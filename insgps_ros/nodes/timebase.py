@@ -11,6 +11,9 @@ gated, label mismatches.
 
 Local clock: CLOCK_MONOTONIC; with ``pps_source: simulated`` the simulated oscillator of the run's
 simulation.yaml (the imu_sampler's simulated DAQ reads the same one).
+
+With ``wait_for_recorder`` (``insgps run --record``) no edge is taken and nothing published until
+the recorder's subscriptions to both topics are matched (:mod:`.recorder_wait`).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from insgps_ros.io.timing.pps import PpsSource, open_pps_source
 from insgps_ros.io.timing.time_messages import TimeMessageReader
 from insgps_ros.nav.timing import ClockStatus, Timebase
 from insgps_ros.nodes import convert, qos, topics
+from insgps_ros.nodes.recorder_wait import RecorderWait
 from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, publish, run_node
 from insgps_ros.params import timebase as spec
 
@@ -77,6 +81,9 @@ class TimebaseApp:
         self.pub_model = ctx.node.create_publisher(ClockModel, topics.CLOCK_MODEL, qos.EVENTS)
         self.pub_ref = ctx.node.create_publisher(TimeReference, topics.TIME_REFERENCE, qos.EVENTS)
         self.errors: list[str] = []
+        self.recorder_wait = RecorderWait(
+            ctx, {topics.CLOCK_MODEL: self.pub_model, topics.TIME_REFERENCE: self.pub_ref}
+        )
         self.threads = [threading.Thread(target=self._edges, name="pps", daemon=True)]
         if self.source is not None:
             self.threads.append(threading.Thread(target=self._messages, name="time messages", daemon=True))
@@ -88,6 +95,9 @@ class TimebaseApp:
 
     # ----------------------------------------------------------------- threads
     def _edges(self) -> None:
+        # with insgps run --record: no edge taken (nothing published) before the recorder listens
+        if not self.recorder_wait.wait(self.stop):
+            return
         while not self.stop.is_set():
             try:
                 edge = self.pps.wait_edge(0.5)
@@ -142,6 +152,8 @@ class TimebaseApp:
 
     # ----------------------------------------------------------------- timer
     def _tick(self) -> None:
+        if not self.recorder_wait.is_open:
+            return
         now = self.clock.now_ns()
         with self.lock:
             if not self.timebase.has_time:
@@ -168,6 +180,7 @@ class TimebaseApp:
             "pps_source": self.pps.name,
             "pps_lost_by_source": self.pps.lost,
             **counts,
+            "recorder_wait": self.recorder_wait.state,
         }
         if self.errors:
             values["last_error"] = self.errors[-1]
@@ -176,6 +189,7 @@ class TimebaseApp:
 
     def close(self) -> None:
         self.stop.set()
+        self.recorder_wait.close()
         self.pps.close()
         if self.source is not None and self.own_source:
             self.source.close()

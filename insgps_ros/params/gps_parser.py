@@ -15,6 +15,7 @@ from insgps_ros.io.errors import DataError
 from insgps_ros.io.receivers.ntrip import NtripConfig
 from insgps_ros.io.receivers.sources import parse_source
 from insgps_ros.params.files import config_path
+from insgps_ros.params.recording import RECORDER_WAIT_SPECS
 from insgps_ros.params.spec import Params, ParamSpec, load_node
 
 NODE = "gps_parser"
@@ -63,6 +64,7 @@ SPECS: tuple[ParamSpec, ...] = (
         length=3,
     ),
     ParamSpec("ntrip_recv_bytes", int, "byte", "socket read size", 1),
+    *RECORDER_WAIT_SPECS,
 )
 
 

@@ -25,6 +25,7 @@ from insgps_ros.nav.imu.motionpak import DaqConfig
 from insgps_ros.nav.timing.sample_timer import SampleTimerSettings, TimingMode
 from insgps_ros.params.files import config_path
 from insgps_ros.params.realtime import REALTIME_SPECS
+from insgps_ros.params.recording import RECORDER_WAIT_SPECS
 from insgps_ros.params.spec import Params, ParamSpec, build_nav, load_node
 from insgps_ros.params.units import D2R
 
@@ -100,6 +101,7 @@ SPECS: tuple[ParamSpec, ...] = (
         "simulation_file", str, "", "backend simulated: the run's simulation.yaml (insgps run --simulate)"
     ),
     *REALTIME_SPECS,
+    *RECORDER_WAIT_SPECS,
 )
 
 

@@ -17,6 +17,7 @@ from insgps_ros.io.receivers.sources import parse_source
 from insgps_ros.io.timing.pps import parse_pps_spec
 from insgps_ros.nav.timing import DisciplineSettings, TimebaseSettings
 from insgps_ros.params.files import config_path
+from insgps_ros.params.recording import RECORDER_WAIT_SPECS
 from insgps_ros.params.spec import Params, ParamSpec, build_nav, load_node
 
 NODE = "timebase"
@@ -91,6 +92,7 @@ SPECS: tuple[ParamSpec, ...] = (
         "",
         "pps_source simulated: the run's simulation.yaml (insgps run --simulate writes it)",
     ),
+    *RECORDER_WAIT_SPECS,
 )
 
 

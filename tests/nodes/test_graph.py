@@ -70,3 +70,29 @@ def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
     assert np.all(np.linalg.eigvalsh(cov) > 0) and np.sqrt(cov[0, 0]) < 2.0
     q = msgs["/insgps/imu"][-1][1].orientation
     assert abs(q.x**2 + q.y**2 + q.z**2 + q.w**2 - 1.0) < 1e-9
+
+
+def test_bag_holds_the_run_from_its_start(faulted_graph: GraphRun) -> None:
+    """With ``--record`` the sensor nodes hold their first message until the recorder's subscription
+    is matched (nodes/recorder_wait.py): the bag starts with the run's first RawImuBlock (sequence 0,
+    sample 0) and the simulation's first GNSS epoch of both receivers. Before, the recorder
+    subscribed after the nodes had started publishing on the volatile raw topics (a quiet 150 s run
+    lost 136 blocks and the first epoch, and its offline replay started one epoch after the live ekf)."""
+    from insgps_ros.params.gnss_sim import load_simulation_config
+    from insgps_ros.params.simulation import load_simulation
+
+    run = faulted_graph
+    assert run.returncode == 0, run.output[-3000:] + node_logs(run.run_dir, 3000)
+    for node in ("timebase", "imu_sampler", "gps_parser"):
+        text = (run.run_dir / "logs" / f"{node}.log").read_text()
+        assert "recorder subscribed to" in text and "recorder_wait_timeout_s" not in text, node + text[-2000:]
+    blocks = [m for _, m in run.messages["/insgps/imu/raw"]]
+    assert (blocks[0].sequence, blocks[0].first_sample_index) == (0, 0), (blocks[0].sequence,
+                                                                          blocks[0].first_sample_index)
+    interval_ns = round(load_simulation_config(
+        load_simulation(run.run_dir / "simulation.yaml").config_file("gnss_sim.yaml")).interval_s * 1e9)
+    for topic in ("/insgps/gps/remote/observations", "/insgps/gps/master/observations"):
+        first = min(int(m.gps_time_ns) for _, m in run.messages[topic])
+        # within half an interval: a receiver's tags carry its clock bias (the master's ~2 ms)
+        assert abs(first - run.first_epoch_ns) < interval_ns // 2, (
+            f"{topic}: first epoch in the bag {run.t_s(first):+.3f} s from the simulation's first")
