@@ -83,8 +83,22 @@ def run() -> dict[str, Any]:
         # published) against the offline forward filter's epochs (issue 12 item 2)
         from insgps_ros.flows import live_replay as lr
 
-        agree = lr.compare(lr.corrections_from_bag(bag), lr.states_of_records(res.forward_epochs))
+        live_epochs, offline_epochs = lr.corrections_from_bag(bag), lr.states_of_records(res.forward_epochs)
+        agree = lr.compare(live_epochs, offline_epochs)
         print(f"   recorded corrections: {agree.line()}", flush=True)
+        # the bag holds the run from its start (nodes/recorder_wait.py): its first block, the first
+        # epoch of each, and the samples (lost ones: the tagger's count)
+        samples = live_ev.sample_report(data.block_seq, data.block_index, data.block_n)
+        start_of_run = {
+            "first_raw_imu_sequence": int(data.block_seq.min()),
+            "first_raw_imu_sample": int(data.block_index.min()),
+            "blocks": samples.blocks, "samples": samples.samples, "lost_samples": samples.lost,
+            "sequence_gaps": samples.sequence_gaps,
+            "live_first_epoch_gps_ns": int(live_epochs.gps_ns[0]),
+            "offline_first_epoch_gps_ns": int(offline_epochs.gps_ns[0]),
+            "first_epochs_equal": bool(live_epochs.gps_ns[0] == offline_epochs.gps_ns[0]),
+        }
+        print(f"   start of the run: {start_of_run}", flush=True)
         live_vs_offline = {k: (round(v, 9) if isinstance(v, float) else v)
                            for k, v in vars(agree).items()}
         size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file()) / 1e6
@@ -92,7 +106,7 @@ def run() -> dict[str, Any]:
                 "bag_topics": {k: v for k, v in sorted(data.counts.items())},
                 "replay_wall_s": round(replay_s, 1), "replay_notes": res.notes, "mode": res.mode,
                 "settle_s": SETTLE_S, "tables": tables,
-                "live_corrections_vs_offline_forward": live_vs_offline,
+                "live_corrections_vs_offline_forward": live_vs_offline, "start_of_run": start_of_run,
                 "forward_rows_compared": int(np.count_nonzero((res.forward.gps_ns >= start)
                                                               & (res.forward.gps_ns <= end)))}
     finally:
