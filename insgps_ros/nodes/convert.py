@@ -8,6 +8,7 @@ nodes). Times: every ``header.stamp`` is the time of validity in GPS time conver
 
 from __future__ import annotations
 
+import array
 import datetime as dt
 import math
 from collections.abc import Mapping
@@ -40,6 +41,16 @@ from insgps_ros.nav.live.outputs import NavOutput
 from insgps_ros.nav.live.realtime import Correction, InsOutput
 from insgps_ros.nav.timing.discipline import ClockEstimate
 from insgps_ros.nav.timing.timebase import ClockStatus
+
+
+def _f64_sequence(values: Any) -> array.array[float]:
+    """A float64[] message field from an array: array.array built from the bytes in one copy (rosidl
+    builds it element by element from a numpy array: ~10 us for 289 values)."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def _i64_sequence(values: Any) -> array.array[int]:
+    return array.array("q", np.ascontiguousarray(values, dtype=np.int64).tobytes())
 
 
 # ------------------------------------------------------------------ time
@@ -126,9 +137,9 @@ def raw_imu_block(block: TaggedBlock, rate_hz: float, leap_seconds: int, frame_i
     msg.num_samples = block.num_samples
     msg.lost_samples = int(block.lost_samples)
     msg.time_sigma_ns = float(block.time_sigma_ns)
-    msg.samples = np.ascontiguousarray(block.samples, dtype=np.float64).ravel()
+    msg.samples = _f64_sequence(block.samples)
     if block.sample_gps_ns is not None:
-        msg.sample_gps_time_ns = np.asarray(block.sample_gps_ns, dtype=np.int64)
+        msg.sample_gps_time_ns = _i64_sequence(block.sample_gps_ns)
     return msg
 
 
@@ -413,28 +424,46 @@ def _quat_core(q: Any) -> np.ndarray:
     return np.array([q.w, q.x, q.y, q.z])
 
 
-def _cov3(m: np.ndarray) -> list[float]:
-    return [float(v) for v in np.asarray(m, dtype=np.float64).reshape(9)]
-
-
 _INS_MODES = {0: "aligning", 1: "free_inertial", 2: "aided"}
 
 
-def ins_state(out: InsOutput, nav: NavOutput, leap: int, frame_id: str = "earth") -> InsState:
-    msg = InsState()
-    msg.header.stamp = stamp(out.gps_ns, leap)
+def _set_stamp(target: Any, gps_ns: int, leap_seconds: int) -> None:
+    """``stamp`` into an existing builtin_interfaces/Time (the reused 64 Hz messages)."""
+    sec, nsec = divmod(to_unix_ns(int(gps_ns), leap_seconds), NS_PER_S)
+    target.sec, target.nanosec = int(sec), int(nsec)
+
+
+def _xyz_array(target: Any, v: np.ndarray) -> None:
+    x, y, z = np.asarray(v, dtype=np.float64).tolist()
+    target.x, target.y, target.z = x, y, z
+
+
+def _flat(m: np.ndarray, n: int) -> np.ndarray:
+    """A float64 array of ``n`` values for a fixed-size message array (the setter copies it)."""
+    return np.asarray(m, dtype=np.float64).reshape(n)
+
+
+# The 64 Hz outputs (InsState, Imu, Odometry) fill a message given by the caller, so a node can
+# reuse one object per topic (publish() serializes at once); every field is written on each call.
+# Array fields take float64 arrays (no Python float lists: rosidl copies an array in one call).
+
+def ins_state(out: InsOutput, nav: NavOutput, leap: int, frame_id: str = "earth",
+              msg: InsState | None = None) -> InsState:
+    msg = InsState() if msg is None else msg
+    _set_stamp(msg.header.stamp, out.gps_ns, leap)
     msg.header.frame_id = frame_id
     msg.gps_time_ns = int(out.gps_ns)
     msg.mode = int(out.mode)
-    _xyz(msg.position_e_m, out.pos_e)
-    _xyz(msg.vel_e_mps, out.vel_e)
-    _quat_msg(msg.quat_e_b, out.q_e_b)
+    _xyz_array(msg.position_e_m, out.pos_e)
+    _xyz_array(msg.vel_e_mps, out.vel_e)
+    q = msg.quat_e_b
+    q.w, q.x, q.y, q.z = np.asarray(out.q_e_b, dtype=np.float64).tolist()
     msg.lat_rad, msg.lon_rad, msg.height_m = nav.lat_rad, nav.lon_rad, nav.height_m
     msg.roll_rad, msg.pitch_rad, msg.heading_rad = nav.roll_rad, nav.pitch_rad, nav.heading_rad
-    _xyz(msg.gyro_drift_radps, out.gyro_drift_b)
-    _xyz(msg.accel_bias_mps2, out.accel_bias_b)
+    _xyz_array(msg.gyro_drift_radps, out.gyro_drift_b)
+    _xyz_array(msg.accel_bias_mps2, out.accel_bias_b)
     msg.state_dim = int(out.covariance.shape[0])
-    msg.covariance = np.ascontiguousarray(out.covariance, dtype=np.float64).ravel()
+    msg.covariance = _f64_sequence(out.covariance)
     return msg
 
 
@@ -449,42 +478,42 @@ def ins_state_core(msg: Any) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarr
             _quat_core(msg.quat_e_b), cov, np.array([g.x, g.y, g.z]), np.array([a.x, a.y, a.z]))
 
 
-def imu(out: InsOutput, nav: NavOutput, leap: int, frame_id: str) -> Imu:
+def imu(out: InsOutput, nav: NavOutput, leap: int, frame_id: str, msg: Imu | None = None) -> Imu:
     """sensor_msgs/Imu: orientation of the ROS body in ENU, rates and specific force in ROS body axes."""
-    msg = Imu()
-    msg.header.stamp = stamp(out.gps_ns, leap)
+    msg = Imu() if msg is None else msg
+    _set_stamp(msg.header.stamp, out.gps_ns, leap)
     msg.header.frame_id = frame_id
-    x, y, z, w = (float(v) for v in nav.quat_enu_ros_xyzw)
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
-    msg.orientation_covariance = _cov3(nav.att_cov_enu_rad2)
-    _xyz(msg.angular_velocity, nav.omega_ros_b)
-    msg.angular_velocity_covariance = _cov3(nav.omega_cov_ros_b)
-    _xyz(msg.linear_acceleration, nav.f_ros_b)
-    msg.linear_acceleration_covariance = _cov3(nav.f_cov_ros_b)
+    o = msg.orientation
+    o.x, o.y, o.z, o.w = nav.quat_enu_ros_xyzw.tolist()
+    msg.orientation_covariance = _flat(nav.att_cov_enu_rad2, 9)
+    _xyz_array(msg.angular_velocity, nav.omega_ros_b)
+    msg.angular_velocity_covariance = _flat(nav.omega_cov_ros_b, 9)
+    _xyz_array(msg.linear_acceleration, nav.f_ros_b)
+    msg.linear_acceleration_covariance = _flat(nav.f_cov_ros_b, 9)
     return msg
 
 
 def odometry(out: InsOutput, nav: NavOutput, enu_m: np.ndarray, leap: int, frame_id: str,
-             child_frame_id: str) -> Odometry:
+             child_frame_id: str, msg: Odometry | None = None) -> Odometry:
     """nav_msgs/Odometry: pose in the local ENU frame ``frame_id``, twist in the ROS body frame."""
-    msg = Odometry()
-    msg.header.stamp = stamp(out.gps_ns, leap)
+    msg = Odometry() if msg is None else msg
+    _set_stamp(msg.header.stamp, out.gps_ns, leap)
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     pose = msg.pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in enu_m)
-    x, y, z, w = (float(v) for v in nav.quat_enu_ros_xyzw)
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
+    _xyz_array(pose.position, np.asarray(enu_m, dtype=np.float64))
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = nav.quat_enu_ros_xyzw.tolist()
     cov = np.zeros((6, 6))
     cov[:3, :3] = nav.pos_cov_enu_m2
     cov[3:, 3:] = nav.att_cov_enu_rad2
-    msg.pose.covariance = [float(v) for v in cov.reshape(36)]
-    _xyz(msg.twist.twist.linear, nav.vel_ros_b_mps)
-    _xyz(msg.twist.twist.angular, nav.omega_ros_b)
+    msg.pose.covariance = cov.reshape(36)
+    _xyz_array(msg.twist.twist.linear, nav.vel_ros_b_mps)
+    _xyz_array(msg.twist.twist.angular, nav.omega_ros_b)
     tw = np.zeros((6, 6))
     tw[:3, :3] = nav.vel_cov_ros_b
     tw[3:, 3:] = nav.omega_cov_ros_b
-    msg.twist.covariance = [float(v) for v in tw.reshape(36)]
+    msg.twist.covariance = tw.reshape(36)
     return msg
 
 
@@ -503,7 +532,7 @@ def filter_correction(r: EpochResult, sequence: int, leap: int) -> FilterCorrect
     _xyz(msg.misalignment_e_rad, r.dx[6:9])
     _xyz(msg.gyro_drift_radps, r.gyro_drift_b)
     _xyz(msg.accel_bias_mps2, r.accel_bias_b)
-    msg.covariance = np.ascontiguousarray(r.covariance, dtype=np.float64).ravel()
+    msg.covariance = _f64_sequence(r.covariance)
     return msg
 
 

@@ -69,6 +69,9 @@ class MechanizationApp:
         self.pub_state = node.create_publisher(InsState, topics.INS_STATE, qos.SENSOR)
         self.pub_imu = node.create_publisher(Imu, topics.IMU, qos.SENSOR)
         self.pub_odom = node.create_publisher(Odometry, topics.ODOMETRY, qos.SENSOR)
+        self.msg_state, self.msg_imu, self.msg_odom = InsState(), Imu(), Odometry()
+        self._leap_second: int | None = None
+        self._leap_value = 0
         node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
         node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction, qos.EPOCH_OUTPUTS)
         self.diagnostics = Diagnostics(ctx, self._report)
@@ -110,17 +113,26 @@ class MechanizationApp:
                 return
         self.pending = correction
 
+    def _leap(self, gps_ns: int) -> int:
+        """convert.leap_seconds, looked up once per GPS second (not for every 64 Hz row)."""
+        second = gps_ns // 1_000_000_000
+        if second != self._leap_second:
+            self._leap_second, self._leap_value = second, convert.leap_seconds(gps_ns)
+        return self._leap_value
+
     def _publish(self, outputs: list[Any]) -> None:
+        # one message object per topic, refilled for every row: publish() serializes it at once
         for out in outputs:
             nav = nav_output(out.pos_e, out.vel_e, out.q_e_b, out.covariance, out.omega_ib_b, out.f_b)
             if self.origin_e is None:
                 self.origin_e = np.array(out.pos_e)
-            leap = convert.leap_seconds(out.gps_ns)
-            self.pub_state.publish(convert.ins_state(out, nav, leap))
-            self.pub_imu.publish(convert.imu(out, nav, leap, self.imu_frame))
+            leap = self._leap(int(out.gps_ns))
+            self.pub_state.publish(convert.ins_state(out, nav, leap, msg=self.msg_state))
+            self.pub_imu.publish(convert.imu(out, nav, leap, self.imu_frame, msg=self.msg_imu))
             self.pub_odom.publish(
                 convert.odometry(
-                    out, nav, local_enu(out.pos_e, self.origin_e), leap, self.odom_frame, self.odom_child
+                    out, nav, local_enu(out.pos_e, self.origin_e), leap, self.odom_frame, self.odom_child,
+                    msg=self.msg_odom,
                 )
             )
             self.counts["outputs"] += 1

@@ -86,22 +86,24 @@ def _steps_between(rows: ImuRows, t0: int, t1: int, start_row: int) -> tuple[lis
     idx: list[int] = []
     ends: list[int] = []
     ends_all = rows.gps_ns_end
-    i = start_row
     n = len(rows)
-    while i < n and int(ends_all[i]) <= t0:
-        i += 1
+    # the first row at or after start_row that ends after t0 (the rows are in time order): a binary
+    # search, not a walk from the hint, which the live nodes reset to 0 on every new window of rows
+    # (a walk over 30 s of 64 Hz rows for each 64 Hz output, measured 0.3-1.5 ms a call)
+    i = max(int(start_row), int(np.searchsorted(ends_all, t0, side="right")))
     t = t0
     while t < t1:
         if i >= n:
             raise NavError(f"IMU rows end at GPS ns {rows.end_ns}; the filter needs data to {t1}")
-        start = int(ends_all[i]) - rows.dt_ns
+        end_i = int(ends_all[i])
+        start = end_i - rows.dt_ns
         if start > t:
             raise NavError(f"IMU rows have a gap: no data between GPS ns {t} and {start}")
-        end = min(int(ends_all[i]), t1)
+        end = min(end_i, t1)
         idx.append(i)
         ends.append(end)
         t = end
-        if end == int(ends_all[i]):
+        if end == end_i:
             i += 1
     return idx, ends
 

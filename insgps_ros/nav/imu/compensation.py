@@ -144,6 +144,7 @@ class LowpassAverager:
         self.tolerance_ns = int(tolerance_ns)
         self._sos = design.sos
         self._zi_unit = signal.sosfilt_zi(self._sos)  # (sections, 2) for a unit step
+        self._end_offset_ns = design.end_offset_ns  # a property that evaluates the filter's delay
         self.reset()
 
     def reset(self) -> None:
@@ -187,7 +188,7 @@ class LowpassAverager:
             total += groups[:, i]
         means = total / n_avg
         first = self._pending_first_ns
-        ends = first + np.arange(m, dtype=np.int64) * self.design.output_period_ns + self.design.end_offset_ns
+        ends = first + np.arange(m, dtype=np.int64) * self.design.output_period_ns + self._end_offset_ns
         self._pending = buf[m * n_avg:].copy()
         self._pending_first_ns = first + m * self.design.output_period_ns
         return AveragedBlock(ends, means, self.design.output_period_ns)
