@@ -34,6 +34,7 @@ from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.record import EpochArrays, Trajectory
 from insgps_ros.nav.filter.smoother import Smoothed
+from insgps_ros.nav.filter.smoother import end_covariance_source as smoother_end_source
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.strapdown import to_geodetic
 
@@ -126,39 +127,80 @@ def _attitude_jacobian(dcm_l_b: FloatArray) -> FloatArray:
 
 
 CHUNK_ROWS = 20_000  # grid rows per step: the temporaries stay bounded for any run length
+_BLOCKS = (ix.POS, ix.VEL, ix.ATT)
+_NAV = np.r_[ix.POS, ix.VEL, ix.ATT]
 
 
 def on_grid(
     traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None = None, grid: IntArray | None = None
 ) -> Solution:
     """Interpolate the (smoothed) trajectory to the output grid (module docstring), in chunks."""
-    if len(traj) < 2:
-        raise NavError("output: fewer than two navigation states")
-    t = traj.gps_ns
-    g = grid_times(int(t[0]), int(t[-1])) if grid is None else np.asarray(grid, dtype=np.int64)
-    g = g[(g >= t[0]) & (g <= t[-1])]
-    parts = []
-    for start in range(0, max(len(g), 1), CHUNK_ROWS):
-        gc = g[start : start + CHUNK_ROWS]
-        lo = max(int(np.searchsorted(t, gc[0], side="right")) - 2, 0) if len(gc) else 0
-        hi = min(int(np.searchsorted(t, gc[-1], side="right")) + 2, len(t)) if len(gc) else 2
-        sub = Trajectory(
-            t[lo:hi], traj.pos_e[lo:hi], traj.vel_e[lo:hi], traj.q_e_b[lo:hi], traj.segment[lo:hi]
-        )
-        parts.append(_on_grid(sub, epochs, smoothed, gc))
-    if len(parts) == 1:
-        return parts[0]
-    off = np.cumsum([0] + [len(p) for p in parts[:-1]])
-    fields = {}
-    for name in Solution.__dataclass_fields__:
-        if name == "p_nav_rows":
-            fields[name] = np.concatenate([p.p_nav_rows + o for p, o in zip(parts, off, strict=True)])
+    return on_grid_spans([(traj, epochs, smoothed)], grid)
+
+
+def on_grid_spans(
+    spans: list[tuple[Trajectory, EpochArrays, Smoothed | None]], grid: IntArray | None = None
+) -> Solution:
+    """One solution from consecutive spans (each its own nominal, epochs and smoothing; a span ends
+    where the next one's nominal starts), written chunk by chunk into arrays allocated once."""
+    for traj, _, _ in spans:
+        if len(traj) < 2:
+            raise NavError("output: fewer than two navigation states")
+    first, last = int(spans[0][0].gps_ns[0]), int(spans[-1][0].gps_ns[-1])
+    g = grid_times(first, last) if grid is None else np.asarray(grid, dtype=np.int64)
+    g = g[(g >= first) & (g <= last)]
+    starts = [int(np.searchsorted(g, int(t.gps_ns[0]), side="left")) for t, _, _ in spans[1:]]
+    bounds = [0, *starts, len(g)]
+    whole = np.flatnonzero(g % NS_PER_S == 0)
+    width = max(max((len(m) for m in e.mode), default=1) for _, e, _ in spans)
+    n = len(g)
+    out = Solution(
+        g, np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n),
+        np.empty(n, dtype=f"<U{width}"), np.empty(n, dtype=np.int64), np.empty((n, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 4)),
+        np.empty((len(whole), len(_NAV), len(_NAV))), whole,
+    )
+    for (traj, epochs, smoothed), lo_g, hi_g in zip(spans, bounds[:-1], bounds[1:], strict=True):
+        cov = _SegmentCovariances(epochs, smoothed)
+        t = traj.gps_ns
+        for start in range(lo_g, hi_g, CHUNK_ROWS):
+            stop = min(start + CHUNK_ROWS, hi_g)
+            gc = g[start:stop]
+            lo = max(int(np.searchsorted(t, gc[0], side="right")) - 2, 0)
+            hi = min(int(np.searchsorted(t, gc[-1], side="right")) + 2, len(t))
+            sub = Trajectory(
+                t[lo:hi], traj.pos_e[lo:hi], traj.vel_e[lo:hi], traj.q_e_b[lo:hi], traj.segment[lo:hi]
+            )
+            _on_grid(sub, epochs, smoothed, cov, out, start, stop)
+    return out
+
+
+class _SegmentCovariances:
+    """The covariance blocks the sigmas and the NEES need, at both ends of every segment (computed
+    once per span, not per chunk): forward P+_k to P-_{k+1}; smoothed Ps_k to Ps_{k+1}, or to P-_{k+1}
+    before a chain break (:func:`~insgps_ros.nav.filter.smoother.end_covariance_source`)."""
+
+    def __init__(self, epochs: EpochArrays, smoothed: Smoothed | None) -> None:
+        n = len(epochs)
+        nxt = np.minimum(np.arange(n) + 1, n - 1)
+        self.modes = np.array(epochs.mode, dtype=np.str_)
+        p_start = epochs.p_post if smoothed is None else smoothed.p
+        self.blocks_start = np.stack([p_start[:, b, b] for b in _BLOCKS], axis=1)
+        self.nav_start = p_start[:, _NAV][:, :, _NAV]
+        prior_blocks = np.stack([epochs.p_prior[:, b, b] for b in _BLOCKS], axis=1)[nxt]
+        prior_nav = epochs.p_prior[:, _NAV][:, :, _NAV][nxt]
+        if smoothed is None:
+            from_prior = np.ones(n, dtype=bool)
+            from_prior[-1] = False          # the last segment ends at P+_N
         else:
-            fields[name] = np.concatenate([getattr(p, name) for p in parts])
-    return Solution(**fields)
+            from_prior = smoother_end_source(epochs)
+        self.blocks_end = np.where(from_prior[:, None, None, None], prior_blocks, self.blocks_start[nxt])
+        self.nav_end = np.where(from_prior[:, None, None], prior_nav, self.nav_start[nxt])
 
 
-def _on_grid(traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None, g: IntArray) -> Solution:
+def _on_grid(traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None, cov: _SegmentCovariances,
+             out: Solution, start: int, stop: int) -> None:
+    g = out.gps_ns[start:stop]
     pos, vel, q = corrected(traj, epochs, smoothed)
     t = traj.gps_ns
     j = np.clip(np.searchsorted(t, g, side="right") - 1, 0, len(t) - 2)
@@ -181,47 +223,27 @@ def _on_grid(traj: Trajectory, epochs: EpochArrays, smoothed: Smoothed | None, g
     seg = traj.segment[j]
     seg = np.where(g >= t[j1], traj.segment[j1], seg)
     geo = to_geodetic(pos_g, vel_g, q_g)
-
-    if smoothed is None:
-        p_start, p_end = epochs.p_post, np.concatenate([epochs.p_prior[1:], epochs.p_post[-1:]])
-    else:
-        p_start, p_end = smoothed.p, smoothed.p_end
     # the three 3x3 blocks the sigmas need, interpolated within each segment
-    blocks_start = np.stack([p_start[:, b, b] for b in (ix.POS, ix.VEL, ix.ATT)], axis=1)
-    blocks_end = np.stack([p_end[:, b, b] for b in (ix.POS, ix.VEL, ix.ATT)], axis=1)
-    blocks = segment_interpolate(g, seg, epochs.gps_ns, blocks_start, blocks_end)
+    blocks = segment_interpolate(g, seg, epochs.gps_ns, cov.blocks_start, cov.blocks_end)
     r = earth.dcm_e_l_array(geo.lat_rad, geo.lon_rad)  # C_l^e per row
     pos_l = np.einsum("nji,njk,nki->ni", r, blocks[:, 0], r)  # diag(R^T P R)
     vel_l = np.einsum("nji,njk,nki->ni", r, blocks[:, 1], r)
     jac = _attitude_jacobian(np.swapaxes(r, 1, 2) @ quat_to_dcm(q_g)) @ np.swapaxes(r, 1, 2)
     att_e = np.einsum("nij,njk,nik->ni", jac, blocks[:, 2], jac)  # diag(J R^T P R J^T)
     # the full 9 x 9 navigation covariance on whole seconds only (for the NEES)
-    whole = np.flatnonzero(g % NS_PER_S == 0)
-    nav = np.r_[ix.POS, ix.VEL, ix.ATT]
-    p9 = segment_interpolate(
-        g[whole], seg[whole], epochs.gps_ns, p_start[:, nav][:, :, nav], p_end[:, nav][:, :, nav]
-    )
-    modes = np.array(epochs.mode, dtype=np.str_)[seg]
-    return Solution(
-        g,
-        geo.lat_rad,
-        geo.lon_rad,
-        geo.height_m,
-        geo.vel_l,
-        geo.roll_rad,
-        geo.pitch_rad,
-        geo.heading_rad,
-        modes,
-        epochs.num_sats[seg].astype(np.int64),
-        np.sqrt(np.maximum(pos_l, 0.0)),
-        np.sqrt(np.maximum(vel_l, 0.0)),
-        np.sqrt(np.maximum(att_e, 0.0)),
-        pos_g,
-        vel_g,
-        q_g,
-        p9,
-        whole,
-    )
+    w0, w1 = np.searchsorted(out.p_nav_rows, [start, stop])
+    whole = out.p_nav_rows[w0:w1] - start
+    out.p_nav[w0:w1] = segment_interpolate(g[whole], seg[whole], epochs.gps_ns, cov.nav_start, cov.nav_end)
+    sl = slice(start, stop)
+    out.lat_rad[sl], out.lon_rad[sl], out.height_m[sl] = geo.lat_rad, geo.lon_rad, geo.height_m
+    out.vel_enu[sl] = geo.vel_l
+    out.roll_rad[sl], out.pitch_rad[sl], out.heading_rad[sl] = geo.roll_rad, geo.pitch_rad, geo.heading_rad
+    out.mode[sl] = cov.modes[seg]
+    out.num_sats[sl] = epochs.num_sats[seg]
+    out.sd_enu_m[sl] = np.sqrt(np.maximum(pos_l, 0.0))
+    out.sd_vel_enu[sl] = np.sqrt(np.maximum(vel_l, 0.0))
+    out.sd_att_rad[sl] = np.sqrt(np.maximum(att_e, 0.0))
+    out.pos_e[sl], out.vel_e[sl], out.q_e_b[sl] = pos_g, vel_g, q_g
 
 
 def concatenate(parts: list[Solution]) -> Solution:

@@ -375,7 +375,7 @@ class ForwardPass:
         # every update in full (diagnostics; the live filter trims it), and its normalized distance
         self.results: list[UpdateResult] = []
         self.nis: list[tuple[int, str, float, int, int]] = []   # (gps_ns, kind, nis, accepted, offered)
-        self.record = ForwardRecord()
+        self.record = self._new_record()
         self.engine: InsEngine | None = None
         self.aligned = False
         self.gsf: YawGsf | None = None
@@ -404,6 +404,15 @@ class ForwardPass:
         self._first_index: dict[int, int] = {}
         self._last_fix: ReceiverFix | None = None
         self._gsf_wanted = False
+
+    def _new_record(self) -> ForwardRecord:
+        """A record sized for the whole run (an upper bound on epochs and nominal samples: the
+        arrays are preallocated address space, only what is written becomes resident)."""
+        n_gnss = len(self.source.pairs) if self.source is not None else len(self.fixes)
+        span_s = max(self.rows.end_ns - self.rows.start_ns, 0) / NS_PER_S if len(self.rows) else 0.0
+        virtual = int(span_s / max(self.cfg.max_propagation_interval_s, 1e-3))
+        epochs = n_gnss + len(self.headings) + virtual + 8
+        return ForwardRecord(epochs, len(self.rows) + 3 * epochs + 8)
 
     # -- events -----------------------------------------------------------------------------------
 
@@ -723,7 +732,7 @@ class ForwardPass:
         if not known:
             rec = self.record.epochs[-1]
             extra = self._alignment_uncertainty()
-            rec.p_prior, rec.p_post = rec.p_prior + extra, rec.p_post + extra
+            self.record.amend_last(p_prior=rec.p_prior + extra, p_post=rec.p_post + extra)
 
     def _gyro_bias_from_static(self, eng: InsEngine, omega: FloatArray, seconds: float, lat: float,
                                dcm_e_l: FloatArray, heading_known: bool) -> None:
@@ -1187,9 +1196,7 @@ class ForwardPass:
         self.rejected_in_row = 0
         self.stats[f"reset: {why}"] += 1
         # the record: an epoch that breaks the smoothing chain
-        rec = self.record.epochs[-1]
-        rec.chain_break = True
-        rec.p_post = eng.p.copy()
+        self.record.amend_last(p_post=eng.p, chain_break=True)
         st = eng.state
         self.record.add_samples(
             np.array([st.gps_ns]), st.pos_e[None], st.vel_e[None], st.q_e_b[None], len(self.record.epochs) - 1
@@ -1257,18 +1264,17 @@ def process(
         second.splice_target = p1
         final = second.run(start_heading=(h0, s0))
         stats["second pass from the aligned heading carried back"] = 1
+    if source is not None:
+        source.cache.clear()          # the prepared GNSS epochs were kept for the second pass only
     if final.splice_at is not None:
         k2, k1 = final.splice_at
-        traj, epochs = splice(final.record, p1.record, k2, k1)
+        spans = splice(final.record, p1.record, k2, k1)
         stats["second pass joined the first at (s after start)"] = round(
-            (int(epochs.gps_ns[k2]) - p1.start_ns) / NS_PER_S)
+            (int(spans[1][1].gps_ns[0]) - p1.start_ns) / NS_PER_S)
     else:
-        epochs = final.record.epoch_arrays()
-        traj = final.record.trajectory()
-    fwd_epochs = p1.record.epoch_arrays()
-    forward = output.on_grid(p1.record.trajectory(), fwd_epochs)
+        spans = [(final.record.trajectory(), final.record.epoch_arrays())]
+    forward = output.on_grid(p1.record.trajectory(), p1.record.epoch_arrays())
     smoothed = None
     if options.smooth:
-        sm = smoother.rts(epochs)
-        smoothed = output.on_grid(traj, epochs, sm)
+        smoothed = output.on_grid_spans([(traj, epochs, smoother.rts(epochs)) for traj, epochs in spans])
     return ProcessResult(forward, smoothed, p1, final, mode)

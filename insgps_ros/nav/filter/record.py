@@ -11,7 +11,7 @@ of segment k-1) and after it ("post", the start of segment k). That is all the R
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -20,9 +20,6 @@ from insgps_ros.nav.filter import states as ix
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-
-_DROPPED = np.empty((0, 0))   # a stacked epoch's matrices live in EpochArrays only
 
 
 @dataclass
@@ -39,38 +36,57 @@ class EpochRecord:
     post_nav: FloatArray | None = None  # posterior nominal: pos_e, vel_e, q_e_b (10,)
 
 
-class _Chunks:
-    """Growable arrays in chunks (one concatenation at the end)."""
+class _Rows:
+    """Rows of fixed width in one preallocated array, doubled when full (amortized O(1) appends).
 
-    def __init__(self, width: int, dtype: type = np.float64) -> None:
-        self.parts: list[npt.NDArray[np.generic]] = []
-        self.width = width
-        self.dtype = dtype
+    ``np.empty`` of the capacity costs address space only: a page becomes resident when a row is
+    written to it, so a generous capacity hint (the post-mission run knows its IMU rows and GNSS
+    epochs) means no copy at all and no memory beyond the rows written."""
 
-    def add(self, a: npt.NDArray[np.generic]) -> None:
-        self.parts.append(
-            np.asarray(a, dtype=self.dtype).reshape(-1, self.width)
-            if self.width
-            else np.asarray(a, dtype=self.dtype).reshape(-1)
-        )
+    def __init__(self, shape: tuple[int, ...], dtype: type, capacity: int) -> None:
+        self.data: npt.NDArray[np.generic] = np.empty((max(capacity, 1), *shape), dtype=dtype)
+        self.n = 0
 
-    def array(self) -> npt.NDArray[np.generic]:
-        if not self.parts:
-            return np.empty((0, self.width) if self.width else 0, dtype=self.dtype)
-        return np.concatenate(self.parts)
+    def reserve(self, extra: int) -> None:
+        need = self.n + extra
+        if need > len(self.data):
+            grown = np.empty((max(need, 2 * len(self.data)), *self.data.shape[1:]), dtype=self.data.dtype)
+            grown[: self.n] = self.data[: self.n]
+            self.data = grown
+
+    def add(self, a: npt.ArrayLike) -> None:
+        a = np.asarray(a)
+        k = 1 if a.ndim == self.data.ndim - 1 else len(a)
+        self.reserve(k)
+        self.data[self.n : self.n + k] = a
+        self.n += k
+
+    def view(self) -> npt.NDArray[np.generic]:
+        return self.data[: self.n]
 
 
-@dataclass
 class ForwardRecord:
-    """The forward pass: epochs and the nominal trajectory (see the module docstring)."""
+    """The forward pass: epochs and the nominal trajectory (see the module docstring).
 
-    epochs: list[EpochRecord] = field(default_factory=list)
-    _t: _Chunks = field(default_factory=lambda: _Chunks(0, np.int64))
-    _pos: _Chunks = field(default_factory=lambda: _Chunks(3))
-    _vel: _Chunks = field(default_factory=lambda: _Chunks(3))
-    _q: _Chunks = field(default_factory=lambda: _Chunks(4))
-    _seg: _Chunks = field(default_factory=lambda: _Chunks(0, np.int64))
-    _arrays: EpochArrays | None = None
+    The per-epoch matrices (Phi, P-, P+) and dx are written into stacked arrays as the epochs are
+    added, and the nominal samples into one array per quantity: :meth:`epoch_arrays` and
+    :meth:`trajectory` are views, nothing is copied or kept twice. ``epochs`` keeps the small
+    per-epoch facts (time, kind, mode, satellites, chain break, posterior nominal) whose
+    ``phi``/``p_prior``/``p_post`` are views into the stacked arrays (valid until the next epoch
+    is added; change them with :meth:`amend_last`)."""
+
+    def __init__(self, epoch_capacity: int = 16, sample_capacity: int = 1024) -> None:
+        self.epochs: list[EpochRecord] = []
+        n = ix.N_STATES
+        self._phi = _Rows((n, n), np.float64, epoch_capacity)
+        self._p_prior = _Rows((n, n), np.float64, epoch_capacity)
+        self._p_post = _Rows((n, n), np.float64, epoch_capacity)
+        self._dx = _Rows((n,), np.float64, epoch_capacity)
+        self._t = _Rows((), np.int64, sample_capacity)
+        self._pos = _Rows((3,), np.float64, sample_capacity)
+        self._vel = _Rows((3,), np.float64, sample_capacity)
+        self._q = _Rows((4,), np.float64, sample_capacity)
+        self._seg = _Rows((), np.int64, sample_capacity)
 
     def add_samples(
         self, gps_ns: IntArray, pos: FloatArray, vel: FloatArray, q: FloatArray, segment: int
@@ -81,41 +97,56 @@ class ForwardRecord:
         self._pos.add(pos)
         self._vel.add(vel)
         self._q.add(q)
-        self._seg.add(np.full(len(gps_ns), segment, dtype=np.int64))
+        self._seg.reserve(len(gps_ns))
+        self._seg.data[self._seg.n : self._seg.n + len(gps_ns)] = segment
+        self._seg.n += len(gps_ns)
 
     def add_epoch(self, rec: EpochRecord) -> int:
+        k = len(self.epochs)
+        for rows, value in ((self._phi, rec.phi), (self._p_prior, rec.p_prior), (self._p_post, rec.p_post),
+                            (self._dx, rec.dx)):
+            rows.add(value)
         self.epochs.append(rec)
-        return len(self.epochs) - 1
+        self._point(k)
+        return k
+
+    def _point(self, k: int) -> None:
+        rec = self.epochs[k]
+        rec.phi, rec.p_prior, rec.p_post = self._phi.data[k], self._p_prior.data[k], self._p_post.data[k]
+
+    def amend_last(self, p_prior: FloatArray | None = None, p_post: FloatArray | None = None,
+                   chain_break: bool | None = None) -> None:
+        """Change the last epoch's covariances or chain break after it was added."""
+        k = len(self.epochs) - 1
+        if p_prior is not None:
+            self._p_prior.data[k] = p_prior
+        if p_post is not None:
+            self._p_post.data[k] = p_post
+        if chain_break is not None:
+            self.epochs[k].chain_break = chain_break
+        self._point(k)
 
     def trajectory(self) -> Trajectory:
         return Trajectory(
-            np.asarray(self._t.array(), dtype=np.int64),
-            np.asarray(self._pos.array()),
-            np.asarray(self._vel.array()),
-            np.asarray(self._q.array()),
-            np.asarray(self._seg.array(), dtype=np.int64),
+            np.asarray(self._t.view(), dtype=np.int64),
+            np.asarray(self._pos.view()),
+            np.asarray(self._vel.view()),
+            np.asarray(self._q.view()),
+            np.asarray(self._seg.view(), dtype=np.int64),
         )
 
     def epoch_arrays(self) -> EpochArrays:
-        """The epochs stacked (computed once; the per-epoch matrices are then dropped to save memory)."""
-        if self._arrays is not None and len(self._arrays) == len(self.epochs):
-            return self._arrays
-        n = len(self.epochs)
-        out = EpochArrays(
+        """The epochs stacked (views of the stored arrays)."""
+        return EpochArrays(
             np.array([e.gps_ns for e in self.epochs], dtype=np.int64),
-            np.empty((n, ix.N_STATES, ix.N_STATES)),
-            np.empty((n, ix.N_STATES, ix.N_STATES)),
-            np.empty((n, ix.N_STATES, ix.N_STATES)),
-            np.empty((n, ix.N_STATES)),
+            np.asarray(self._phi.view()),
+            np.asarray(self._p_prior.view()),
+            np.asarray(self._p_post.view()),
+            np.asarray(self._dx.view()),
             [e.mode for e in self.epochs],
-            np.array([e.num_sats for e in self.epochs]),
+            np.array([e.num_sats for e in self.epochs], dtype=np.int64),
             np.array([e.chain_break for e in self.epochs], dtype=bool),
         )
-        for i, e in enumerate(self.epochs):
-            out.phi[i], out.p_prior[i], out.p_post[i], out.dx[i] = e.phi, e.p_prior, e.p_post, e.dx
-            e.phi = e.p_prior = e.p_post = _DROPPED
-        self._arrays = out
-        return out
 
 
 @dataclass
@@ -147,57 +178,32 @@ class EpochArrays:
         return len(self.gps_ns)
 
 
-def splice(second: ForwardRecord, first: ForwardRecord, k2: int, k1: int) -> tuple[Trajectory, EpochArrays]:
+def splice(second: ForwardRecord, first: ForwardRecord, k2: int, k1: int
+           ) -> list[tuple[Trajectory, EpochArrays]]:
     """The second pass up to its epoch ``k2`` joined to the first pass from its epoch ``k1`` (same
-    time): the joint epoch keeps the second pass's prior and takes the first pass's posterior, a
-    chain break for the smoother (the first pass's nominal is not the second's propagation)."""
+    time), as two smoothing spans: the joint epoch is a chain break (the first pass's nominal is not
+    the second's propagation), so the smoother never crosses it and each span is smoothed on its own,
+    which is exactly the smoothing of the joined sequence. Span 1: the second pass's epochs 0..k2
+    (k2 with the second pass's prior, marked as the break) and its nominal of segments < k2; span
+    2: the first pass's epochs from k1 and its nominal of segments >= k1 (renumbered from 0). Views
+    of the stored arrays: nothing of the two passes is copied but the segment numbers."""
     e2, e1 = second.epoch_arrays(), first.epoch_arrays()
     if e2.gps_ns[k2] != e1.gps_ns[k1]:
         raise ValueError(f"splice: epochs at {e2.gps_ns[k2]} and {e1.gps_ns[k1]} differ")
     t2, t1 = second.trajectory(), first.trajectory()
-    post1 = first.epochs[k1].post_nav
-    pre2 = _pre_nav(t2, k2)
-    dx = e2.dx[k2].copy() if post1 is None or pre2 is None else _nav_difference(pre2, post1)
-
-    def cat(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        return np.concatenate([a[:k2], b[k1:]])
-
-    phi = cat(e2.phi, e1.phi)
-    p_prior = cat(e2.p_prior, e1.p_prior)
-    phi[k2], p_prior[k2] = e2.phi[k2], e2.p_prior[k2]
-    dxs = cat(e2.dx, e1.dx)
-    dxs[k2] = dx
-    brk = np.concatenate([e2.chain_break[:k2], e1.chain_break[k1:]])
-    brk[k2] = True
-    epochs = EpochArrays(
-        np.concatenate([e2.gps_ns[:k2], e1.gps_ns[k1:]]),
-        phi,
-        p_prior,
-        cat(e2.p_post, e1.p_post),
-        dxs,
-        [*e2.mode[:k2], *e1.mode[k1:]],
-        np.concatenate([e2.num_sats[:k2], e1.num_sats[k1:]]),
-        np.asarray(brk, dtype=bool),
-    )
-    m2 = t2.segment < k2
-    m1 = t1.segment >= k1
-    traj = Trajectory(
-        np.concatenate([t2.gps_ns[m2], t1.gps_ns[m1]]),
-        np.concatenate([t2.pos_e[m2], t1.pos_e[m1]]),
-        np.concatenate([t2.vel_e[m2], t1.vel_e[m1]]),
-        np.concatenate([t2.q_e_b[m2], t1.q_e_b[m1]]),
-        np.concatenate([t2.segment[m2], t1.segment[m1] - k1 + k2]),
-    )
-    return traj, epochs
-
-
-def _pre_nav(t: Trajectory, k: int) -> FloatArray | None:
-    """The last nominal of segment k-1: the prior nominal at epoch k."""
-    idx = np.flatnonzero(t.segment == k - 1)
-    if len(idx) == 0:
-        return None
-    i = int(idx[-1])
-    return np.concatenate([t.pos_e[i], t.vel_e[i], t.q_e_b[i]])
+    brk2 = e2.chain_break[: k2 + 1].copy()
+    brk2[k2] = True
+    head = EpochArrays(e2.gps_ns[: k2 + 1], e2.phi[: k2 + 1], e2.p_prior[: k2 + 1], e2.p_post[: k2 + 1],
+                       e2.dx[: k2 + 1], e2.mode[: k2 + 1], e2.num_sats[: k2 + 1], brk2)
+    brk1 = e1.chain_break[k1:].copy()
+    brk1[0] = True
+    tail = EpochArrays(e1.gps_ns[k1:], e1.phi[k1:], e1.p_prior[k1:], e1.p_post[k1:], e1.dx[k1:],
+                       e1.mode[k1:], e1.num_sats[k1:], brk1)
+    n2 = int(np.searchsorted(t2.segment, k2, side="left"))      # segments are non-decreasing
+    n1 = int(np.searchsorted(t1.segment, k1, side="left"))
+    traj2 = Trajectory(t2.gps_ns[:n2], t2.pos_e[:n2], t2.vel_e[:n2], t2.q_e_b[:n2], t2.segment[:n2])
+    traj1 = Trajectory(t1.gps_ns[n1:], t1.pos_e[n1:], t1.vel_e[n1:], t1.q_e_b[n1:], t1.segment[n1:] - k1)
+    return [(traj2, head), (traj1, tail)]
 
 
 def _nav_difference(a: FloatArray, b: FloatArray) -> FloatArray:

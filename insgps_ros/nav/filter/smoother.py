@@ -42,13 +42,13 @@ FloatArray = npt.NDArray[np.float64]
 class Smoothed:
     """Per epoch k: ``s`` the smoothed error relative to the post nominal at k (segment k's start),
     ``end`` the smoothed error at the end of segment k relative to the pre nominal at k+1
-    (= dx_{k+1} + s_{k+1}; zero for the last segment and before a chain break), and the smoothed
-    covariances at both ends."""
+    (= dx_{k+1} + s_{k+1}; zero for the last segment and before a chain break), and ``p`` the
+    smoothed covariance Ps_k. The covariance at the end of segment k is Ps_{k+1}, or the forward
+    prior P-_{k+1} before a chain break (not stored twice: :func:`end_covariance_source`)."""
 
     s: FloatArray
     end: FloatArray
     p: FloatArray
-    p_end: FloatArray
 
 
 def _gain(p_post: FloatArray, phi: FloatArray, p_prior_next: FloatArray) -> FloatArray:
@@ -72,20 +72,24 @@ def rts(epochs: EpochArrays) -> Smoothed:
     s = np.zeros((n, nx))
     end = np.zeros((n, nx))
     ps = np.empty((n, nx, nx))
-    ps_end = np.empty((n, nx, nx))
     ps[-1] = epochs.p_post[-1]
-    ps_end[-1] = epochs.p_post[-1]
     for k in range(n - 2, -1, -1):
         if epochs.chain_break[k + 1]:
             end[k] = 0.0
-            ps_end[k] = epochs.p_prior[k + 1]
             s[k] = 0.0
             ps[k] = epochs.p_post[k]
             continue
         end[k] = epochs.dx[k + 1] + s[k + 1]
-        ps_end[k] = ps[k + 1]
         a = _gain(epochs.p_post[k], epochs.phi[k + 1], epochs.p_prior[k + 1])
         s[k] = a @ end[k]
         p = epochs.p_post[k] + a @ (ps[k + 1] - epochs.p_prior[k + 1]) @ a.T
         ps[k] = 0.5 * (p + p.T)
-    return Smoothed(s, end, ps, ps_end)
+    return Smoothed(s, end, ps)
+
+
+def end_covariance_source(epochs: EpochArrays) -> npt.NDArray[np.bool_]:
+    """Per epoch k: True where the smoothed covariance at the end of segment k is the forward prior
+    P-_{k+1} (a chain break follows), False where it is Ps_{k+1} (Ps_N for the last segment)."""
+    out = np.zeros(len(epochs), dtype=bool)
+    out[:-1] = epochs.chain_break[1:]
+    return out
