@@ -74,6 +74,24 @@ def test_every_raw_input_is_in_the_sample_bag() -> None:
     assert size < 5e6
 
 
+def test_the_sample_bag_starts_with_the_run(tmp_path: Path) -> None:
+    """The recorder's subscriptions were matched before the sensor nodes' first message
+    (nodes/recorder_wait.py): the run's first RawImuBlock (sequence 0, sample 0) and the
+    simulation's first GNSS epoch of both receivers are in the bag."""
+    from insgps_ros.params.gnss_sim import load_simulation_config
+
+    bag = open_bag(BAG)
+    blocks = [bag.deserialize(m) for m in bag.messages({topics.RAW_IMU})]
+    assert min(int(b.sequence) for b in blocks) == 0 and min(int(b.first_sample_index) for b in blocks) == 0
+    traj = _truth(tmp_path)
+    interval_ns = round(load_simulation_config(_run_config(tmp_path / "c") / "gnss_sim.yaml").interval_s
+                        * NS_PER_S)
+    first_epoch_ns = traj.start_gps_ns + interval_ns  # type: ignore[attr-defined]
+    for topic in (topics.REMOTE_OBS, topics.MASTER_OBS):
+        first = min(int(bag.deserialize(m).gps_time_ns) for m in bag.messages({topic}))
+        assert abs(first - first_epoch_ns) < interval_ns // 2, (topic, (first - first_epoch_ns) / 1e9)
+
+
 def test_the_ekf_computation_on_the_bag_is_the_offline_forward_filter(replayed: object) -> None:
     """One initialization rule (nav.alignment.start_levelling) and the same rows: the ekf node's
     LiveFilter, fed the bag's raw topics in their arrival order, is the offline forward filter,

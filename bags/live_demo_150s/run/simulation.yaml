@@ -20,5 +20,5 @@ simulation:
     pps_doubled_every_s: 0
     imu_power_on_before_start_s: 1800.0
     epoch_gps_ns: 1403258400000000000
-    start_monotonic_ns: 13147902676583
+    start_monotonic_ns: 24648456213507
     config_dir: build/live_demo/config

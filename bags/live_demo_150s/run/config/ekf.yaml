@@ -9,7 +9,13 @@ ekf:
     accel_noise_ug_per_rthz: 60.0
     # residual sensor errors after compensation (§3.2.3: 10 deg/h, 1 mg) as first-order Gauss-Markov
     gyro_drift_sigma_dph: 10.0
-    gyro_drift_time_constant_s: 1800.0
+    # Correlation time, s. The residual drift is a run-to-run constant plus the bias instability, whose
+    # short-term change Table 2.2 bounds (< 0.005 deg/s over 100 s); the MotionPak's bias instability
+    # (7 deg/h, correlation ~300 s, config/imu_sim.yaml) sets how fast the drift moves. One first-order
+    # Gauss-Markov state with the full 10 deg/h sigma has the same driving noise q = 2 sigma^2 / tau
+    # when tau = 300 s * (10 / 7)^2 = 612 s -> 600 s (drift change over 100 s: 5.5 deg/h). 1800 s made
+    # the filter believe the drift 3x steadier than it is (van #2 NEES 83 % inside the 95 % band).
+    gyro_drift_time_constant_s: 600.0
     accel_bias_sigma_mg: 2.0                 # the shipped calibration leaves 1.2-2.3 mg (bench_filter tilt_floor)
     accel_bias_time_constant_s: 1800.0
     # receiver clock (single-receiver mode), TCXO: white frequency h0 and random-walk frequency h-2
@@ -78,3 +84,7 @@ ekf:
     live_reinit_wait_s: 3.0           # a restarted ekf takes the running INS's state if one arrives in this, s
     live_config_dir: ""               # gnss.yaml, mechanization.yaml, imu_sampler.yaml from here ('': shipped)
     fix_frame_id: "base_link"         # NavSatFix of the IMU point
+    # SCHED_FIFO below imu_sampler's and mechanization's 20 (insgps_ros/params/realtime.py): in the normal
+    # class a loaded machine (load 7-20 on 2 cores) let the ekf lag 50 s, past the mechanization's history_s
+    realtime_priority: 10
+    realtime_max_burst_s: 30.0        # runaway guard (RLIMIT_RTTIME); the initialization's catch-up batch is one burst, s

@@ -70,7 +70,7 @@ gnss:
     cn0_reference_dbhz_ublox: 45.0
     cn0_sigma_m_septentrio: 0.25
     cn0_reference_dbhz_septentrio: 45.0
-    # robust estimation (SPP; issue 13 item 3): "m_estimator" = MSAC start over minimal subsets,
+    # robust estimation (SPP and DGPS; issue 13 item 3): "m_estimator" = MSAC start over minimal subsets,
     # Tukey biweight IRLS, then the chi-square FDE below on what is left; "fde" = the FDE alone.
     # Tukey c = 4.685 is 95 % efficiency under Gaussian errors; negative residuals (a reflection
     # is always a longer path) truncated at 3 c in the MSAC cost.
@@ -118,6 +118,14 @@ gnss:
     apply_troposphere: true               # Saastamoinen + mapping for SPP
     troposphere_mapping: "niell"          # niell | cosecant
     dd_apply_troposphere: true            # model the tropospheric difference master/remote (heights differ)
+    # C/N0 weighting of the double differences: each receiver's single-difference variance gets the
+    # SPP's C/N0 term of its receiver type (master: the type its file names) on top of the elevation
+    # model above. Off: measured on the open-sky static pair (Septentrio, G+E+C, code only) it
+    # worsened DGPS RMS E/N/U from 0.17/0.11/0.31 to 0.19/0.11/0.32 m and halved the variance factor
+    # (the elevation floors were fitted to these residuals without it; refitted floors 0.1/0.1 did
+    # not recover it); on reflections the robust estimator decides (benchmarks/run.py urban,
+    # dgps_* rows show both)
+    dd_cn0_weighting: false
     # standard atmosphere of the tropospheric model
     pressure_sea_level_hpa: 1013.25
     temperature_sea_level_degc: 15.0

@@ -41,6 +41,14 @@ gnss_sim:
     # outages as pairs (start, end) in seconds from the first epoch. Empty lists: open sky.
     building_mask_deg: []
     remote_outages_s: []
+    # Faults of the simulated receivers of `insgps run --simulate` (nav/gnss/faults.py; the live
+    # fault tests, tests/faults/test_graph_gnss_faults.py). Seconds from the first epoch; satellites
+    # by rank at that time (1 = the strongest the remote receives: the highest, the DD reference).
+    master_outages_s: []                # the base stream lost: (start, end) pairs
+    satellite_limit_s_s_n: []           # the remote tracks only its n strongest: (start, end, n)
+    pseudorange_blunders_s_rank_m: []   # a remote pseudorange blunder: (time, rank, metres)
+    satellite_sets_s_rank: []           # gone from both receivers from then on: (time, rank)
+    bad_clocks_s_rank_m: []             # broadcast clock off, flagged healthy: (time, rank, metres)
     # reflections (urban canyons, remote only; nav/gnss/simulate.py): share of the time a satellite
     # is received by a reflection alone, at the zenith and at the horizon (linear in cos el), the
     # mean episode length, the extra path (always positive) and the C/N0 loss (a few dB: the C/N0

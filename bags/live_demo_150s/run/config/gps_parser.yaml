@@ -34,3 +34,7 @@ gps_parser:
     ntrip_gga_fixed_position: false   # true: upload the position below; false: the rover's own fixes
     ntrip_gga_position_deg_deg_m: [0.0, 0.0, 0.0]  # [lat deg, lon deg, ellipsoidal height m]
     ntrip_recv_bytes: 4096      # socket read size
+    # insgps run --record sets wait_for_recorder: the first messages wait until the recorder's
+    # subscriptions are matched, so the bag has the run from its start (nodes/recorder_wait.py)
+    wait_for_recorder: false
+    recorder_wait_timeout_s: 30.0      # longest wait; then a warning naming the topics, and on

@@ -41,3 +41,7 @@ imu_sampler:
     simulation_file: ""                # set by insgps run --simulate
     realtime_priority: 20              # SCHED_FIFO priority of the process (0: normal class; params/realtime.py)
     realtime_max_burst_s: 10.0              # runaway guard (RLIMIT_RTTIME) for the realtime threads, s
+    # insgps run --record sets wait_for_recorder: the first messages wait until the recorder's
+    # subscriptions are matched, so the bag has the run from its start (nodes/recorder_wait.py)
+    wait_for_recorder: false
+    recorder_wait_timeout_s: 30.0      # longest wait; then a warning naming the topics, and on

@@ -27,3 +27,7 @@ timebase:
     max_consecutive_rejects: 5               # then re-acquire from the receiver's labels
     publish_rate_hz: 1.0                     # ClockModel without PPS (with PPS: at every edge)
     simulation_file: ""                      # set by insgps run --simulate
+    # insgps run --record sets wait_for_recorder: the first messages wait until the recorder's
+    # subscriptions are matched, so the bag has the run from its start (nodes/recorder_wait.py)
+    wait_for_recorder: false
+    recorder_wait_timeout_s: 30.0      # longest wait; then a warning naming the topics, and on
