@@ -152,3 +152,29 @@ def test_refusals() -> None:
     imu = MotionPakSimulator(MotionPakModel.ideal(sample_rate_hz=1280.0), channels, DaqConfig())
     with pytest.raises(DaqError, match=r"differs from the MotionPak model's 1280\.0 Hz"):
         SimulatedDaq(SimulatedDaqSettings(), world, clock, van_trajectory(1.0, start_gps_ns=EPOCH), imu)
+
+
+def test_blocks_cut_from_the_stream_simulated_ahead_equal_the_model_block_by_block() -> None:
+    """The DAQ evaluates trajectory and MotionPak model SIMULATE_AHEAD_S at a time; the blocks equal,
+    to the bit, the model called for each block's own samples (noise streams per generator)."""
+    world, clock = _world(2.0)
+    daq = _daq(world, clock, buffer_s=60.0)
+    channels, daq_cfg = load_channels()
+    reference = MotionPakSimulator(load_motionpak_model(), channels, daq_cfg, power_on_gps_ns=EPOCH)
+    trajectory = van_trajectory(3.0, start_gps_ns=EPOCH)
+    daq.start()
+    sizes = [10, 9, 11, 10, 10, 64, 1]  # 16.4 samples a block on average
+    blocks = 0
+    try:
+        while blocks < 300:  # 7.6 simulated s: thirty SIMULATE_AHEAD_S refills
+            block = daq.read_block(1.0, sizes[blocks % len(sizes)])
+            assert block is not None and block.lost_samples == 0
+            idx = block.index + np.arange(block.num_samples)
+            true_ns = clock.true_at_array(daq.local_of(0) + idx * daq.period_ns)
+            truth = trajectory.sample_gps(true_ns)
+            expected = reference.sample_volts(true_ns, truth.omega_ib_b, truth.f_b)
+            assert block.first_local_ns == daq.local_of(block.index)
+            np.testing.assert_array_equal(block.samples, expected)
+            blocks += 1
+    finally:
+        daq.close()
