@@ -57,6 +57,7 @@ class SimulatedOscillator:
         self._phase = np.zeros(1)          # phase (ns) at whole seconds since the epoch
         self._freq_ppb = np.zeros(0)       # frequency error during second k (ppb)
         self._last_rw = 0.0
+        self._knots = np.zeros(1)          # local - epoch reading at whole second k (gps_ns's search)
 
     def _extend(self, seconds: int) -> None:
         s = self.settings
@@ -70,6 +71,7 @@ class SimulatedOscillator:
             freq = s.frequency_error_ppm * 1e3 + rw + white
             self._freq_ppb = np.concatenate([self._freq_ppb, freq])
             self._phase = np.concatenate([self._phase, self._phase[-1] + np.cumsum(freq)])
+            self._knots = np.arange(len(self._phase)) * float(NS_PER_S) + self._phase
 
     def _seconds_index(self, since_epoch_ns: FloatArray) -> IntArray:
         """Second index of each time; before the epoch the oscillator runs at its first second's
@@ -93,7 +95,7 @@ class SimulatedOscillator:
         # local-rel at whole second k: k*1e9 + phase[k]; find k by search, then invert the linear piece.
         guess = rel / (1.0 + self.settings.frequency_error_ppm * 1e-6)
         self._seconds_index(np.maximum(guess, 0.0) + 10 * NS_PER_S)
-        knots = np.arange(len(self._phase)) * float(NS_PER_S) + self._phase
+        knots = self._knots  # built when the tables grow, not at every call (64 Hz in the sampler)
         k = np.clip(np.searchsorted(knots, rel, side="right") - 1, 0, len(self._freq_ppb) - 1)
         # (before the epoch, rel < 0: k = 0 and frac_s < 0, the same linear piece extended)
         frac_s = (rel - knots[k]) / (NS_PER_S * (1.0 + self._freq_ppb[k] * 1e-9))
