@@ -11,14 +11,19 @@ a 1 Hz dual-antenna heading CSV. The command runs as a user runs it, in its own 
 
 (DIR holds a gnss.yaml with the simulated receivers' error budget.) Reported: wall and CPU
 seconds (best of ``RUNS``: the two cores are shared with other work), the ratio to real time,
-the peak resident memory of the process, and the same for a 10-minute run: the memory that grows
+the peak resident memory of the process, and the same for a 20-minute run: the memory that grows
 with the run is the stored solution (64 Hz states and the per-epoch matrices the smoother keeps),
-measured as the difference. Run: ``.venv/bin/python benchmarks/run.py process``.
+measured as the difference (20 and 30 minutes: both align the heading 364 s in and run the second
+pass over the same first 434 s, so the difference is the run's length alone; a 10-minute van does
+not align before its end and has no second pass). Each timing has the load average of the shared
+machine beside it (``os.getloadavg`` before and after the run). Run:
+``.venv/bin/python benchmarks/run.py process``.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import resource
 import shutil
 import subprocess
@@ -159,6 +164,7 @@ def run_command(folder: Path, files: dict[str, Any], heading: bool) -> dict[str,
         cmd += ["--heading", "heading.csv"]
     best: dict[str, Any] | None = None
     for _ in range(RUNS):
+        load_before = os.getloadavg()[0]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True)
@@ -172,6 +178,7 @@ def run_command(folder: Path, files: dict[str, Any], heading: bool) -> dict[str,
             "cpu_s": round(cpu, 2),
             "real_time_ratio": round(files["span_s"] / wall, 0),
             "peak_rss_mb": round(after.ru_maxrss / 1024.0, 0),
+            "load_average_1min_before_after": [round(load_before, 2), round(os.getloadavg()[0], 2)],
             "stdout": proc.stdout.strip(),
         }
         if best is None or rec["wall_s"] < best["wall_s"]:
@@ -219,7 +226,7 @@ def _peak_rss_of(folder: Path, files: dict[str, Any], heading: bool) -> float:
 def run() -> dict[str, Any]:
     figures: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for minutes in (30.0, 10.0):
+        for minutes in (30.0, 20.0):
             folder = Path(tmp) / f"van{minutes:g}"
             folder.mkdir()
             files = make_files(folder, minutes)
@@ -231,13 +238,21 @@ def run() -> dict[str, Any]:
                 entry["with_heading"] = run_command(folder, files, heading=True)
             entry["peak_rss_mb_dd_only"] = round(_peak_rss_of(folder, files, heading=False), 0)
             figures[f"van1_{minutes:g}min"] = entry
-    grow = figures["van1_30min"]["peak_rss_mb_dd_only"] - figures["van1_10min"]["peak_rss_mb_dd_only"]
-    figures["peak_rss_growth_mb_per_20min"] = round(grow, 0)
-    # what the stored solution is per 20 minutes: 64 Hz nominal (t, pos, vel, q, segment: 12 doubles)
-    # twice (forward and final pass), 2 output grids, epochs x 4 matrices 17 x 17
-    figures["stored_solution_mb_per_20min_estimate"] = round(
-        (1200 * 64 * 12 * 8 * 2 + 1200 * 64 * 40 * 8 * 2 + 1200 * 4 * 17 * 17 * 8) / 1e6, 0
-    )
+    grow = figures["van1_30min"]["peak_rss_mb_dd_only"] - figures["van1_20min"]["peak_rss_mb_dd_only"]
+    figures["peak_rss_growth_mb_per_min"] = round(grow / 10.0, 2)
+    # what the run must keep per minute (3840 rows at 64 Hz, 60 GNSS epochs at 1 Hz):
+    rows, epochs, n = 64 * 60, 60, 17
+    solution_row = 8 + 3 * 8 + 3 * 8 + 3 * 8 + 32 + 8 + 3 * 3 * 8 + 3 * 8 + 3 * 8 + 4 * 8 + 81 * 8 / 64
+    stored = {
+        "two_output_solutions (forward, smoothed) per 64 Hz row B": solution_row,
+        "forward nominal per 64 Hz row B (t, pos, vel, q, segment)": 12 * 8,
+        "imu rows per 64 Hz row B (t, omega, f)": 7 * 8,
+        "epoch per GNSS epoch B (phi, P-, P+, dx)": 3 * n * n * 8 + n * 8,
+        "smoothed per GNSS epoch B (Ps, s, end)": n * n * 8 + 2 * n * 8,
+    }
+    per_min = (rows * (2 * solution_row + 12 * 8 + 7 * 8) + epochs * (4 * n * n * 8 + 3 * n * 8)) / 1e6
+    figures["stored_solution_bytes"] = {k: round(v, 1) for k, v in stored.items()}
+    figures["stored_solution_mb_per_min"] = round(per_min, 2)
     return figures
 
 
