@@ -18,6 +18,7 @@ the ekf; this is the decision, README "Daemon").
 from __future__ import annotations
 
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from insgps_ros.nav.imu.compensation import ImuCompensator
 from insgps_ros.nav.live.outputs import local_enu, nav_output
 from insgps_ros.nav.live.realtime import RealtimeIns
 from insgps_ros.nodes import convert, qos, topics
-from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, run_node
+from insgps_ros.nodes.skeleton import DedicatedSubscription, Diagnostics, NodeContext, run_node
 from insgps_ros.params import ekf as ekf_params
 from insgps_ros.params import mechanization as spec
 from insgps_ros.params.imu_sampler import load_channels
@@ -72,9 +73,15 @@ class MechanizationApp:
         self.msg_state, self.msg_imu, self.msg_odom = InsState(), Imu(), Odometry()
         self._leap_second: int | None = None
         self._leap_value = 0
-        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
-        node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction, qos.EPOCH_OUTPUTS)
-        self.diagnostics = Diagnostics(ctx, self._report)
+        # the 64 Hz blocks in a thread of their own (skeleton.DedicatedSubscription: ~0.4 ms of
+        # executor CPU less per block); the corrections and the diagnostics in the executor's thread,
+        # all three under one lock
+        self.lock = threading.Lock()
+        node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction_locked,
+                                 qos.EPOCH_OUTPUTS)
+        self.diagnostics = Diagnostics(ctx, self._report_locked)
+        self.block_reader = DedicatedSubscription(ctx, "raw_imu_reader", RawImuBlock, topics.RAW_IMU, qos.RAW,
+                                                  self._on_block, self.lock)
 
     def _on_block(self, msg: Any) -> None:
         if abs(msg.sample_rate_hz - self.rate_hz) > 1e-9:
@@ -96,6 +103,14 @@ class MechanizationApp:
         times, samples = convert.raw_imu_samples(msg)
         self.ins.add_samples(times, samples, volts)
         self._publish(self.ins.outputs())
+
+    def _on_correction_locked(self, msg: Any) -> None:
+        with self.lock:
+            self._on_correction(msg)
+
+    def _report_locked(self) -> tuple[int, str, dict[str, Any]]:
+        with self.lock:
+            return self._report()
 
     def _on_correction(self, msg: Any) -> None:
         """Kept until the next block: of a batch (the ekf's catch-up after its initialization, one
@@ -157,7 +172,7 @@ class MechanizationApp:
         return level, message, values
 
     def close(self) -> None:
-        pass
+        self.block_reader.close()
 
 
 def main(argv: list[str] | None = None) -> int:

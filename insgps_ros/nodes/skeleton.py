@@ -30,7 +30,7 @@ import sys
 import threading
 import traceback
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -53,6 +53,7 @@ class NodeContext:
     node: Any  # rclpy.node.Node
     params: Params
     name: str
+    crashed: list[str] = field(default_factory=list)  # tracebacks of app threads (exit status 1)
 
     @property
     def log(self) -> Any:
@@ -111,7 +112,8 @@ def run_node(
                 raise
             except Exception as err:  # rclpy refuses a value of the wrong ROS type: same error class
                 raise ConfigError(f"node {node.get_fully_qualified_name()} parameters: {err}") from err
-            app = build(NodeContext(node, params, name))
+            ctx = NodeContext(node, params, name)
+            app = build(ctx)
         except (ConfigError, DataError) as err:
             node.get_logger().fatal(f"refusing to start: {err}")
             return EXIT_CONFIG
@@ -124,6 +126,8 @@ def run_node(
             pass  # a requested stop
         except Exception:  # a bug: log it whole and let the launcher restart
             node.get_logger().error(f"crashed:\n{traceback.format_exc()}")
+            status = EXIT_CRASH
+        if ctx.crashed:  # a DedicatedSubscription's callback raised (logged there)
             status = EXIT_CRASH
     finally:
         if app is not None:
@@ -184,6 +188,74 @@ def publish(publisher: Any, msg: Any) -> bool:
         if not rclpy.ok():  # type: ignore[attr-defined]
             return False
         raise
+
+
+class DedicatedSubscription:
+    """One high-rate subscription served by its own thread, outside the executor.
+
+    rclpy's SingleThreadedExecutor rebuilds its wait set over every entity of the node (each
+    subscription, timer, parameter service, QoS event handler) for each message: measured on this
+    2-core machine at load ~10, a 64 Hz subscriber spends ~720 us of CPU per message in it
+    (4.6 % of a core) against ~330 us (2.1 %) with a wait set holding only its subscription. The
+    subscription lives on a second, unspun node of the same context (``<name>_<suffix>``: no
+    parameter services, no rosout), so the executor does not wait on it too. ``callback`` runs in
+    the thread under ``lock``, which the app's other callbacks (the executor's thread) take as well;
+    the thread exists before ``_settle_process``, so it gets the node's realtime priority. An
+    exception in the callback ends the node like one in the executor: logged with its traceback,
+    exit status 1 (:func:`run_node`), so the launcher restarts it.
+    """
+
+    def __init__(self, ctx: NodeContext, suffix: str, msg_type: Any, topic: str, qos_profile: Any,
+                 callback: Callable[[Any], None], lock: threading.Lock) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.node import Node
+
+        self._ctx = ctx
+        self._callback = callback
+        self._lock = lock
+        self._node: Any = Node(f"{ctx.name}_{suffix}", context=ctx.node.context,
+                               start_parameter_services=False, enable_rosout=False)
+        self._sub = self._node.create_subscription(msg_type, topic, callback, qos_profile)
+        with ctx.node.context.handle:
+            self._wake = _rclpy.GuardCondition(ctx.node.context.handle)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"{suffix}_reader", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        context, sub = self._ctx.node.context, self._sub
+        try:
+            with context.handle, sub.handle, self._wake:
+                wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
+                while not self._stop.is_set():
+                    wait_set.clear_entities()
+                    wait_set.add_subscription(sub.handle)
+                    wait_set.add_guard_condition(self._wake)
+                    wait_set.wait(-1)
+                    if sub.handle.pointer not in wait_set.get_ready_entities("subscription"):
+                        continue
+                    while not self._stop.is_set():  # every message already here
+                        got = sub.handle.take_message(sub.msg_type, sub.raw)
+                        if got is None:
+                            break
+                        with self._lock:
+                            self._callback(got[0])
+        except Exception:
+            if self._stop.is_set() or not context.ok():
+                return  # the node is stopping (SIGINT/SIGTERM shut the context down)
+            self._ctx.crashed.append(traceback.format_exc())
+            self._ctx.log.error(f"crashed in the {self._sub.topic_name} reader:\n{self._ctx.crashed[-1]}")
+            context.try_shutdown()  # ends the executor's spin: exit status 1
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._wake:
+            self._wake.trigger_guard_condition()
+        self._thread.join()
+        self._wake.destroy_when_not_in_use()
+        self._node.destroy_node()
 
 
 class Diagnostics:
