@@ -77,18 +77,31 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
     return parser, modules
 
 
+def _named_command(argv: list[str]) -> str:
+    """The subcommand's name as typed (the first word that is not an option), for messages given
+    before the parser has read the line."""
+    return next((f"insgps {a}" for a in argv if not a.startswith("-")), "insgps")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, run the subcommand under the shared rules (see :mod:`insgps_ros.cli._helpers`)."""
+    words = sys.argv[1:] if argv is None else argv
+    try:
+        return _main(words)
+    except KeyboardInterrupt:
+        # Ctrl-C while the modules are still importing (seconds on a loaded machine): no command
+        # has written anything yet
+        print(f"{_named_command(words)}: interrupted (no output written)", file=sys.stderr)
+        return _helpers.EXIT_INTERRUPTED
+
+
+def _main(words: list[str]) -> int:
     from insgps_ros.io.errors import DataError
     from insgps_ros.nav.errors import NavError
     from insgps_ros.params.spec import ConfigError
 
     parser, modules = build_parser()
-    try:
-        args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
-    except KeyboardInterrupt:
-        print("insgps: interrupted", file=sys.stderr)
-        return _helpers.EXIT_INTERRUPTED
+    args = parser.parse_args(join_negative_values(words))
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     module = modules[args.command]

@@ -2,6 +2,9 @@
 
 import sys
 
-from insgps_ros.cli import main
+try:
+    from insgps_ros.cli import main
+except KeyboardInterrupt:          # Ctrl-C while Python imports the package: nothing written yet
+    sys.exit(130)
 
 sys.exit(main())

@@ -266,12 +266,36 @@ def test_ctrl_c_in_a_subprocess(van_run: Path, tmp_path: Path) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "insgps_ros.cli", "imu-sim", "--minutes", "30",
                              "--imu", str(tmp_path / "i.csv"), "--truth", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    # interrupt while it writes (a fixed sleep raced the imports on a machine at load 20: CI 2026-12-20)
+    writing = [tmp_path / ".i.csv.partial", tmp_path / ".sol.csv.partial"]
+    deadline = time.monotonic() + 120.0
+    while not any(p.exists() for p in writing) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "imu-sim ended before it was interrupted"
+    assert any(p.exists() for p in writing), "imu-sim wrote nothing in 120 s"
     proc.send_signal(2)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().endswith("insgps imu-sim: interrupted (no output written)")
     assert not out.exists() and not (tmp_path / "i.csv").exists()
+    assert not any(p.exists() for p in writing)
+
+
+def test_ctrl_c_while_importing() -> None:
+    """Ctrl-C before the command's modules are imported: the same one line and exit 130."""
+    proc = subprocess.Popen([sys.executable, "-c",
+                             "import os, signal, sys\n"
+                             "from insgps_ros import cli\n"
+                             "real = cli.build_parser\n"
+                             "def interrupted():\n"
+                             "    os.kill(os.getpid(), signal.SIGINT)\n"
+                             "    return real()\n"
+                             "cli.build_parser = interrupted\n"
+                             "sys.exit(cli.main(['imu-sim', '--minutes', '1']))\n"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip() == "insgps imu-sim: interrupted (no output written)"
 
 
 def test_receivers_tcp_with_seconds_reports_instead_of_failing(receivers_dir: Path) -> None:
