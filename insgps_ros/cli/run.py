@@ -1,7 +1,7 @@
 """``insgps run``: the daemon — the five nodes, each its own process, supervised (issue 11).
 
     insgps run [--config DIR] [--simulate] [--duration S] [--record BAG [--compress]
-               [--record-skip TOPIC ...]]
+               [--storage mcap|sqlite3] [--split-size MB] [--split-duration S] [--record-skip TOPIC ...]]
 
 ``--simulate`` runs the whole graph on simulated hardware (simulated DAQ, simulated receivers
 streaming real UBX and RTCM 3 bytes through ptys and TCP, simulated PPS), for the simulated van drive
@@ -16,6 +16,8 @@ import argparse
 import logging
 from pathlib import Path
 
+from insgps_ros.cli import _helpers
+
 NAME = "run"
 HELP = "run the daemon: timebase, imu_sampler, gps_parser, mechanization, ekf (one process each)"
 
@@ -26,6 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     parser.add_argument("--record", type=Path, help="record every input and output into this bag (mcap)")
     parser.add_argument("--compress", action="store_true", help="--record: zstd-compressed MCAP chunks")
+    parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap",
+                        help="--record: the bag's storage (default mcap; sqlite3: rosbag2's .db3)")
+    parser.add_argument("--split-size", type=_helpers.number(minimum=0.0, above=True, unit="MB"),
+                        metavar="MB", help="--record: start a new file of the bag after this many MB "
+                        "(1 MB = 10^6 bytes; long missions)")
+    parser.add_argument("--split-duration", type=_helpers.number(minimum=0.0, above=True, unit="s"),
+                        metavar="S", help="--record: start a new file of the bag every S seconds")
     parser.add_argument("--record-skip", nargs="+", default=[], metavar="TOPIC",
                         help="--record: output topics not to record (e.g. the 64 Hz /insgps/ins/state "
                              "/insgps/imu /insgps/odometry); raw inputs are always recorded")
@@ -45,6 +54,14 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and args.duration <= 0:
         logging.getLogger("insgps.run").error("--duration %s: must be > 0 seconds", args.duration)
         return 2
+    given = [flag for flag, value in (("--compress", args.compress), ("--split-size", args.split_size),
+                                      ("--split-duration", args.split_duration),
+                                      ("--storage", args.storage != "mcap"),
+                                      ("--record-skip", args.record_skip)) if value]
+    if given and args.record is None:
+        raise _helpers.UsageError(f"{' '.join(given)} without --record: nothing is recorded")
+    if args.compress and args.storage != "mcap":
+        raise _helpers.UsageError(f"--compress with --storage {args.storage}: compression is for mcap only")
     return launch(
         RunOptions(
             config_dir=args.config,
@@ -55,5 +72,8 @@ def run(args: argparse.Namespace) -> int:
             status=not args.no_status,
             record_compress=args.compress,
             record_skip=tuple(args.record_skip),
+            record_storage=args.storage,
+            record_split_size_bytes=None if args.split_size is None else round(args.split_size * 1e6),
+            record_split_duration_s=args.split_duration,
         )
     )

@@ -97,6 +97,9 @@ class RunOptions:
     replay: ReplayMode | None = None
     record_compress: bool = False
     record_skip: tuple[str, ...] = ()
+    record_storage: str = "mcap"
+    record_split_size_bytes: int | None = None
+    record_split_duration_s: float | None = None
 
     @property
     def nodes(self) -> tuple[str, ...]:
@@ -376,6 +379,16 @@ def run(options: RunOptions) -> int:
             log.error("refusing to start: --record %s exists already", options.record)
             _stop_sim(sim_proc)
             return 2
+        from insgps_ros.io.bags import BagError, RecorderSettings
+
+        try:  # the recorder would refuse them after the graph started
+            RecorderSettings(storage=options.record_storage, split_size_bytes=options.record_split_size_bytes,
+                             split_duration_s=options.record_split_duration_s,
+                             compress=options.record_compress).check()
+        except BagError as err:
+            log.error("refusing to start: --record %s: %s", options.record, err)
+            _stop_sim(sim_proc)
+            return 2
         from insgps_ros.nodes import topics
 
         raw = set(_raw_topics())
@@ -393,6 +406,11 @@ def run(options: RunOptions) -> int:
                     "--topics", *[t for t in sorted(topics.TYPES) if t not in options.record_skip]]
         if options.record_compress:
             rec_argv.append("--compress")
+        rec_argv += ["--storage", options.record_storage]
+        if options.record_split_size_bytes is not None:
+            rec_argv += ["--split-size-bytes", str(options.record_split_size_bytes)]
+        if options.record_split_duration_s is not None:
+            rec_argv += ["--split-duration-s", repr(options.record_split_duration_s)]
         specs.append(
             ProcessSpec(
                 "recorder",

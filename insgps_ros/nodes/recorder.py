@@ -8,7 +8,9 @@ recorder leaves a readable bag). Message definitions come from the project's typ
 tools (rosbags, ros2 bag, Foxglove) read the custom messages. On SIGINT / SIGTERM the bag is closed
 properly (metadata.yaml written). Counts per topic go to stdout at the end. ``--compress``: zstd
 MCAP chunks (raw IMU volts compress to about 60 %, the 64 Hz outputs with their covariances to
-about a third); ``--topics``: a subset (the launcher's ``--record-skip``).
+about a third); ``--topics``: a subset (the launcher's ``--record-skip``); ``--storage``,
+``--split-size-bytes``, ``--split-duration-s``: rosbag2 storage and rolling splits (``insgps run
+--storage --split-size --split-duration``).
 """
 
 from __future__ import annotations
@@ -49,11 +51,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     parser.add_argument("--topics", nargs="*", default=sorted(topics.TYPES), help="topics (default: all)")
     parser.add_argument("--compress", action="store_true", help="zstd-compressed MCAP chunks")
+    parser.add_argument("--split-size-bytes", type=int, help="a new file of the bag after this many bytes")
+    parser.add_argument("--split-duration-s", type=float, help="a new file of the bag every this many s")
     args, ros_args = parser.parse_known_args(argv)
     from insgps_ros.io.bags import BagError, BagRecorder, RecorderSettings, TopicQos
 
     try:
-        writer = BagRecorder(args.out, RecorderSettings(storage=args.storage, compress=args.compress))
+        writer = BagRecorder(args.out, RecorderSettings(storage=args.storage, compress=args.compress,
+                                                        split_size_bytes=args.split_size_bytes,
+                                                        split_duration_s=args.split_duration_s))
     except (BagError, OSError) as err:
         print(f"recorder: {err}", file=sys.stderr)
         return 2

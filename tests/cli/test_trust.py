@@ -490,3 +490,28 @@ def test_version_and_verbose_after_the_subcommand(capsys: pytest.CaptureFixture[
     assert exit_.value.code == 0 and re.match(r"insgps \d+\.\d+", capsys.readouterr().out)
     parser_args = ["receivers", "file:/nonexistent", "-v"]
     assert main(parser_args) == 1                     # -v accepted after the subcommand
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--split-duration", "0", "--record", "B"], "--split-duration: value '0' not allowed; expected a finite "
+     "number > 0 (s)"),
+    (["--split-size", "-5", "--record", "B"],
+     "--split-size: value '-5' not allowed; expected a finite number > 0 (MB)"),
+    (["--storage", "sqlite3", "--compress", "--record", "B"],
+     "--compress with --storage sqlite3: compression is for mcap only"),
+    (["--split-size", "100"], "--split-size without --record: nothing is recorded"),
+    (["--storage", "sqlite3", "--record-skip", "/insgps/imu"],
+     "--storage --record-skip without --record: nothing is recorded"),
+])
+def test_run_refuses_recording_options_that_cannot_work(args: list[str], message: str, tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str],
+                                                        caplog: pytest.LogCaptureFixture) -> None:
+    """Refused before any node starts (no graph, no bag, exit 2), the option and its value named."""
+    args = [str(tmp_path / a) if a == "B" else a for a in args]
+    try:
+        status = main(["run", "--simulate", "--duration", "5", *args])
+    except SystemExit as err:                       # argparse's refusal of a value
+        status = int(err.code or 0)
+    assert status == 2
+    assert message in said(capsys, caplog)
+    assert not list(tmp_path.iterdir())

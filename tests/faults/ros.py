@@ -163,6 +163,9 @@ class GraphRun:
         return (gps_ns - self.first_epoch_ns) / 1e9
 
 
+BAG_SPLIT_S = 60.0   # the run's bag in rolling splits (a long mission's), read back as one bag
+
+
 def run_faulted_graph(tmp: Path, domain: int, foreign_domain: int) -> GraphRun:
     """The simulated graph for GRAPH_DURATION_S with the GPS faults in its simulated receivers, a
     foreign publisher on another ROS domain putting RawImuBlocks on the same topic name."""
@@ -182,7 +185,7 @@ def run_faulted_graph(tmp: Path, domain: int, foreign_domain: int) -> GraphRun:
         result = subprocess.run(
             [sys.executable, "-m", "insgps_ros.cli", "run", "--simulate", "--config", str(folder),
              "--duration", f"{GRAPH_DURATION_S:g}", "--record", str(bag), "--run-dir", str(run_dir),
-             "--no-status"],
+             "--split-duration", f"{BAG_SPLIT_S:g}", "--no-status"],
             env=graph_env(domain), capture_output=True, text=True, timeout=GRAPH_DURATION_S + 400,
         )
     finally:

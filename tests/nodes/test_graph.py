@@ -39,6 +39,9 @@ def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
         "/diagnostics",
     ):
         assert msgs.get(topic), f"nothing recorded on {topic}"
+    # recorded in rolling splits of BAG_SPLIT_S (insgps run --split-duration): several files, one bag
+    files = sorted(run.bag.glob("*.mcap"))
+    assert len(files) >= 3, [f.name for f in run.bag.iterdir()]
     blocks = [m for _, m in msgs["/insgps/imu/raw"]]
     assert not any(b.sequence == FOREIGN_SEQUENCE for b in blocks), "a foreign domain's message got in"
     seq = np.array([b.sequence for b in blocks])

@@ -90,7 +90,9 @@ def test_first_epochs_wait_for_a_late_recorder(tmp_path: Path, ros_domain_env: d
         _wait_for(log, "end of file:", parser, 90.0)   # every epoch read and decoded, none sent yet
         time.sleep(2.0)
         bag = tmp_path / "bag"
-        recorder = subprocess.Popen([sys.executable, "-m", "insgps_ros.nodes.recorder", "--out", str(bag)],
+        # sqlite3 in size splits: the recorder node's other storage and rolling splits (insgps run --storage)
+        recorder = subprocess.Popen([sys.executable, "-m", "insgps_ros.nodes.recorder", "--out", str(bag),
+                                     "--storage", "sqlite3", "--split-size-bytes", "4096"],
                                     env=ros_domain_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                     text=True)
         _wait_for(log, "recorder subscribed to", parser, 90.0)
@@ -103,6 +105,7 @@ def test_first_epochs_wait_for_a_late_recorder(tmp_path: Path, ros_domain_env: d
     assert "recorder_wait_timeout_s" not in text, text[-3000:]
     got = [int(m.gps_time_ns) for _, m in read_bag(bag).get(topics.REMOTE_OBS, [])]
     assert got == epochs, (got[:3], epochs[:3], text[-2000:])
+    assert len(list(bag.glob("*.db3"))) >= 2, [f.name for f in bag.iterdir()]
 
 
 def test_without_a_recorder_the_node_goes_on_after_the_timeout(
