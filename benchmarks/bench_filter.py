@@ -248,6 +248,35 @@ def tilt_floor(data: Data) -> dict[str, Any]:
     )
 
 
+def gyro_z_residual(data: Data) -> dict[str, Any]:
+    """What the z gyro's residual (compensated 64 Hz rate minus the trajectory's) holds beyond a
+    bias: least-squares scale error, cross-axis coupling and g-sensitivity, none of them in the
+    15 states, and the size of that rate-dependent part in 10 s means (the heading's error source
+    in turns)."""
+    rows = data.rows
+    t = (rows.gps_ns_end - rows.dt_ns // 2)[1:]
+    ts = data.traj.sample_gps(t)
+    dw = rows.omega_ib_b[1:, 2] - ts.omega_ib_b[:, 2]
+    w, f = ts.omega_ib_b, ts.f_b
+    a = np.c_[np.ones(len(t)), w[:, 2], w[:, 0], w[:, 1], f[:, 0], f[:, 1]]
+    coef = np.linalg.lstsq(a[::16], dw[::16], rcond=None)[0]
+    part = a[:, 1:] @ coef[1:]
+    block = 64 * 10
+    n = len(part) // block
+    means = part[: n * block].reshape(n, block).mean(axis=1)
+    dph = math.degrees(1.0) * 3600.0
+    return _round(
+        {
+            "bias_dph": float(coef[0] * dph),
+            "scale_error_percent": float(coef[1] * 100.0),
+            "coupling_from_x_y_percent": (coef[2:4] * 100.0).tolist(),
+            "g_sensitivity_dph_per_mps2_x_y": (coef[4:6] * dph).tolist(),
+            "rate_dependent_10s_means_rms_dph": float(np.sqrt(np.mean(means**2)) * dph),
+            "rate_dependent_10s_means_max_dph": float(np.abs(means).max() * dph),
+        }
+    )
+
+
 def alignment(data: Data) -> dict[str, Any]:
     """Moving-base alignment from a wrong initial heading (§6.6, fig. 6.10), the van starting to move."""
     start = data.cfg.start_gps_ns + round(data.cfg.static_minutes * 60 * NS_PER_S) - 10 * NS_PER_S
@@ -298,6 +327,7 @@ def run_scenario(name: str) -> dict[str, Any]:
         "injected_blunders": sum(1 for x in data.gnss.injected if x[3] == "blunder"),
         "dgps_only": dgps_only(data),
         "tilt_floor": tilt_floor(data),
+        "gyro_z_residual": gyro_z_residual(data),
     }
     for with_heading in (False, True):
         t0 = time.perf_counter()
