@@ -148,7 +148,8 @@ def prepare_simulation(options: RunOptions, run_dir: Path) -> Path:
     doc = yaml.safe_load(source.read_text())
     values = doc["simulation"]["ros__parameters"]
     if options.duration_s is not None:
-        needed = options.duration_s / 60.0 + 0.5
+        # --duration is wall time; the simulated world runs realtime_factor times as fast
+        needed = options.duration_s * sim.realtime_factor / 60.0 + 0.5
         if needed > sim.drive_minutes:
             values["drive_minutes"] = float(np.ceil(needed))
     values["epoch_gps_ns"] = int(epoch)

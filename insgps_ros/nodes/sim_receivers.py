@@ -12,7 +12,10 @@ and writes them when the simulated world reaches each message's output time:
 - the base (a TCP server, read by the gps_parser as ``tcp:HOST:PORT``): RTCM 3 MSM, 1005, 1019.
 
 It prints one JSON line with the pty paths and the TCP port, then streams. The observables are
-simulated ``CHUNK_EPOCHS`` at a time ahead of the pace, so a long drive starts at once; every time
+simulated ``CHUNK_EPOCHS`` at a time ahead of the pace, so a long drive starts at once, by a thread
+of their own that keeps up to ``CHUNKS_AHEAD`` chunks ready (a machine busy for a while, or a world
+faster than real time, would otherwise delay the epochs of the next chunk past their output times:
+a burst of late epochs, which the ekf rightly treats as a base data gap); every time
 of the config (``remote_outages_s``, the injected faults) counts from the drive's first epoch, not
 from a chunk's.
 
@@ -30,12 +33,14 @@ import dataclasses
 import json
 import logging
 import os
+import queue
 import signal
 import socket
 import sys
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -51,6 +56,7 @@ from insgps_ros.params.spec import ConfigError
 
 log = logging.getLogger("insgps.sim_receivers")
 CHUNK_EPOCHS = 60
+CHUNKS_AHEAD = 3   # chunks simulated ahead of the one streaming (memory: a few MB each)
 
 
 class Streams:
@@ -157,6 +163,38 @@ def _pace(
             return
 
 
+def _simulate_ahead(streams: Streams, ready: queue.Queue[Any], stop: threading.Event) -> None:
+    """Put the chunks into ``ready`` as they are simulated (blocks while it is full), then None; an
+    exception of the simulation is put there too (the streaming thread raises it)."""
+    try:
+        for chunk in streams.chunks():
+            while not stop.is_set():
+                try:
+                    ready.put(chunk, timeout=0.2)
+                    break
+                except queue.Full:
+                    continue
+            if stop.is_set():
+                return
+        ready.put(None)
+    except BaseException as err:  # handed over: the streaming thread raises it
+        ready.put(err)
+
+
+def _next_chunk(ready: queue.Queue[Any], stop: threading.Event
+                ) -> tuple[list[Timed], list[Timed], list[Timed]] | None:
+    """The next simulated chunk, None at the drive's end or on stop."""
+    while not stop.is_set():
+        try:
+            item = ready.get(timeout=0.2)
+        except queue.Empty:
+            continue
+        if isinstance(item, BaseException):
+            raise item
+        return item  # type: ignore[no-any-return]
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m insgps_ros.nodes.sim_receivers")
     parser.add_argument("--simulation", type=Path, required=True, help="the run's simulation.yaml")
@@ -172,8 +210,15 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps({"vehicle": vehicle_path, "timing": timing_path, "base_tcp": base.port}), flush=True)
     write_vehicle, write_timing = pty_writer(vehicle_fd), pty_writer(timing_fd)
     threads: list[threading.Thread] = []
+    ready: queue.Queue[tuple[list[Timed], list[Timed], list[Timed]] | BaseException | None] = queue.Queue(
+        CHUNKS_AHEAD)
+    threading.Thread(target=_simulate_ahead, args=(streams, ready, stop), daemon=True).start()
     try:
-        for vehicle, timing, base_msgs in streams.chunks():
+        while True:
+            item = _next_chunk(ready, stop)
+            if item is None:
+                break
+            vehicle, timing, base_msgs = item
             for t in threads:
                 while t.is_alive() and not stop.is_set():
                     t.join(0.2)
@@ -185,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
             ]
             for t in threads:
                 t.start()
-            # generate the next chunk while this one streams
+            # the next chunks are simulated while this one streams
         for t in threads:
             while t.is_alive() and not stop.is_set():
                 t.join(0.2)

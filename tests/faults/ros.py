@@ -133,17 +133,28 @@ while time.time() < end:
 """
 FOREIGN_SEQUENCE = 987654321
 
-# The GPS faults of the one shared simulated graph run (config/gnss_sim.yaml keys; seconds from
-# the first epoch; with a 20 s levelling the filter is DGPS-aided from about 22 s): each fault with
-# time to settle after it
-OUTAGE = (60.0, 90.0)            # remote_outages_s: 30 s without satellites (a tunnel)
-FEW_SATS = (95.0, 155.0, 3)      # satellite_limit_s_s_n: the 3 strongest for a minute
-BLUNDER = (165.0, 2, 50.0)       # pseudorange_blunders_s_rank_m: +50 m on the second strongest
-SET_AT = (175.0, 1)              # satellite_sets_s_rank: the strongest (the DD reference) sets
-BASE_LOST = (185.0, 205.0)       # master_outages_s: no RTCM for 20 s (last: a bad clock accepted in
+# The GPS faults of the one shared simulated graph run (config/gnss_sim.yaml keys; seconds of the
+# simulated world from the first epoch; with a 20 s levelling the filter is DGPS-aided from about
+# 22 s): each fault with time to settle after it. The offline twin, tests/faults/test_gnss_faults.py,
+# has the same faults in the same order on the filter objects.
+OUTAGES = ((60.0, 70.0), (85.0, 115.0), (135.0, 195.0))  # remote_outages_s: 10, 30, 60 s tunnels
+FEW_SATS = (215.0, 335.0, 3)     # satellite_limit_s_s_n: the 3 strongest for two minutes
+BLUNDER = (345.0, 2, 50.0)       # pseudorange_blunders_s_rank_m: +50 m on the second strongest
+SET_AT = (355.0, 1)              # satellite_sets_s_rank: the strongest (the DD reference) sets
+BASE_LOST = (365.0, 385.0)       # master_outages_s: no RTCM for 20 s (last: a bad clock accepted in
                                  # single-receiver mode spoiled a minute after it, before main 9c06ee8)
-BAD_CLOCK = (100.0, 3, 150.0)    # bad_clocks_s_rank_m: the third strongest at 100 s, 150 m, healthy
-GRAPH_DURATION_S = 225.0         # insgps run --duration: the drive's first epoch is ~1 s after its start
+BAD_CLOCK = (355.0, 3, 150.0)    # bad_clocks_s_rank_m: the third strongest when the reference sets
+                                 # (so neither the setting nor the blunder's satellite), 150 m, healthy
+LAST_FAULT_S = BASE_LOST[1]
+# The simulated world runs REALTIME_FACTOR times as fast as the wall clock (simulation.yaml
+# realtime_factor: the simulated DAQ, PPS and receivers; every node works on the data's GPS times),
+# so the 7 minutes of faults take GRAPH_DURATION_S of wall time (insgps run --duration), with 35 s
+# of the world after the last fault
+REALTIME_FACTOR = 2.0
+GRAPH_DURATION_S = 210.0
+# the simulated DAQ's buffer in seconds of the world (the shipped 10 s would be 5 s of wall time at
+# 2x: a node stalled that long by a loaded 2-core machine would lose samples)
+DAQ_BUFFER_S = 30.0
 
 
 @dataclass
@@ -174,8 +185,10 @@ def run_faulted_graph(tmp: Path, domain: int, foreign_domain: int) -> GraphRun:
     from insgps_ros.params.simulation import load_drive, load_simulation
 
     # a 20 s levelling (the shipped 60 s is the whole static start): the filter aided before the faults
-    folder = edited_config(tmp / "config_in", {"ekf": {"levelling_max_s": 20.0}, "gnss_sim": {
-        "remote_outages_s": list(OUTAGE), "master_outages_s": list(BASE_LOST),
+    folder = edited_config(tmp / "config_in", {
+        "ekf": {"levelling_max_s": 20.0}, "simulation": {"realtime_factor": REALTIME_FACTOR},
+        "imu_sampler": {"buffer_s": DAQ_BUFFER_S}, "gnss_sim": {
+        "remote_outages_s": [t for w in OUTAGES for t in w], "master_outages_s": list(BASE_LOST),
         "satellite_limit_s_s_n": list(FEW_SATS), "pseudorange_blunders_s_rank_m": list(BLUNDER),
         "satellite_sets_s_rank": list(SET_AT), "bad_clocks_s_rank_m": list(BAD_CLOCK)}})
     bag, run_dir = tmp / "run.bag", tmp / "run"

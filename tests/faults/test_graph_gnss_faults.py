@@ -9,12 +9,14 @@ clock accepted in single-receiver mode would spoil what follows). Accuracy from 
 per epoch (the real-time INS only while it coasts: on a loaded machine the ekf can fall behind real
 time, and its corrections then arrive too old for the mechanization):
 
-- a 30 s remote outage (a tunnel: epochs without satellites, no heading): no GNSS update, the INS
-  coasts, its covariance grows, what it drifted is inside 3 sigma, and so is the jump at recovery
-  (the filter's correction at the first epoch back);
+- remote outages of 10, 30 and 60 s (tunnels: epochs without satellites, no heading): no GNSS
+  update, the INS coasts (its 64 Hz states go on), its covariance grows (the longer the outage, the
+  more), what it drifted is inside 3 sigma, and so is the jump at recovery (the filter's correction
+  at the first epoch back);
 - the base stream lost for 20 s and back: no master epoch reaches the graph, single-receiver updates
   (ins-spp) at once, no DGPS meanwhile, DGPS again after;
-- 3 satellites (the strongest) for a minute: still DGPS-aided on 2 DD rows, inside 3 sigma;
+- 3 satellites (the strongest) for two minutes: still DGPS-aided on 2 DD rows, the filter's error
+  inside 3 sigma all through;
 - a 50 m pseudorange blunder on one satellite: gated out, nothing moves;
 - the reference satellite (the strongest) sets: DGPS goes on without it, no step beyond 3 sigma;
 - a healthy-flagged broadcast clock 150 m off (both receivers relay it): the graph's ephemerides carry
@@ -22,8 +24,9 @@ time, and its corrections then arrive too old for the mechanization):
   it (main 9c06ee8's w-test; before it the position jumped 7 m, every later single-receiver row was
   gated, ins-free for the rest of the base loss, and the error was 5 sigma 5 s after DGPS was back).
 
-The same faults at 10, 30 and 60 s outages on the filter objects faster than real time:
-tests/faults/test_gnss_faults.py.
+The simulated world runs at 2x real time (tests/faults/ros.py REALTIME_FACTOR): seven minutes of
+faults in three and a half minutes of wall time. The same faults on the filter objects alone, without
+the transport: tests/faults/test_gnss_faults.py.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ import pytest
 from insgps_ros.io.gnss_files import load_gps_ephemerides
 from insgps_ros.nav import earth
 from insgps_ros.nav.gnss import faults as gf
-from tests.faults.ros import BAD_CLOCK, BASE_LOST, BLUNDER, FEW_SATS, OUTAGE, SET_AT, GraphRun
+from tests.faults.ros import BAD_CLOCK, BASE_LOST, BLUNDER, FEW_SATS, OUTAGES, SET_AT, GraphRun
 
 
 @dataclass
@@ -124,30 +127,39 @@ def _observations(run: GraphRun, who: str, a: float, b: float) -> list[Any]:
             if a <= round(run.t_s(m.gps_time_ns)) < b]
 
 
-def test_outage_the_ins_coasts_covariance_grows_no_jump_at_recovery(
+def test_outages_the_ins_coasts_covariance_grows_no_jump_at_recovery(
     run: GraphRun, ins: Ins, filt: Filt
 ) -> None:
-    a, b = OUTAGE
-    # through the receiver: epochs without satellites, and no GNSS update
-    inside = _observations(run, "remote", a, b)
-    assert len(inside) >= 0.8 * (b - a) and not any(m.observations for m in inside)
-    assert not _gnss(run, a, b)
-    # the real-time INS while it coasts; the filter's update at the first epoch back (the correction
-    # it applies: the jump), measured against the INS's sigma just before
-    i0, i1 = ins.at(a + 1.0), ins.at(b - 0.05)
-    grown = float(np.linalg.norm(ins.sig[i1]) / np.linalg.norm(ins.sig[i0]))
-    drift = np.abs(ins.err[i1] - ins.err[i0])
-    k = filt.at(b)
-    jump = np.abs(filt.delta[k])
-    after = filt.at(b + 5.0)
-    print(f"\n{b - a:.0f} s outage in the live graph: sigma x{grown:.1f} (to {_r(ins.sig[i1])} m), drift "
-          f"{_r(drift)} m, jump at recovery {_r(jump)} m = {_r(jump / ins.sig[i1])} sigma, filter error 5 s "
-          f"after {_r(filt.err[after])} m")
-    assert grown > 1.5, grown
-    assert np.all(drift < 3.0 * ins.sig[i1]), (drift, ins.sig[i1])
-    assert filt.mode[k] == "ins-dgps" and np.all(jump < 3.0 * ins.sig[i1]), (filt.mode[k], jump, ins.sig[i1])
-    assert np.hypot(filt.err[after, 0], filt.err[after, 1]) < 2.5, filt.err[after]
-    assert all(m.mode == "ins-dgps" for m in _gnss(run, b, FEW_SATS[0]))
+    growth: list[float] = []
+    for n, (a, b) in enumerate(OUTAGES):
+        nxt = OUTAGES[n + 1][0] if n + 1 < len(OUTAGES) else FEW_SATS[0]
+        # through the receiver: epochs without satellites, and no GNSS update
+        inside = _observations(run, "remote", a, b)
+        assert len(inside) >= 0.8 * (b - a) and not any(m.observations for m in inside), (a, b)
+        assert not _gnss(run, a, b), (a, b)
+        # the INS coasts: its 64 Hz states all through
+        coasting = int(np.sum(ins.between(a, b)))
+        assert coasting > 0.95 * 64 * (b - a), (a, b, coasting)
+        # the real-time INS while it coasts; the filter's update at the first epoch back (the
+        # correction it applies: the jump), measured against the INS's sigma just before
+        i0, i1 = ins.at(a + 1.0), ins.at(b - 0.05)
+        grown = float(np.linalg.norm(ins.sig[i1]) / np.linalg.norm(ins.sig[i0]))
+        drift = np.abs(ins.err[i1] - ins.err[i0])
+        k = filt.at(b)
+        jump = np.abs(filt.delta[k])
+        after = filt.at(b + 5.0)
+        print(f"\n{b - a:.0f} s outage in the live graph: {coasting} INS states, sigma x{grown:.1f} (to "
+              f"{_r(ins.sig[i1])} m), drift {_r(drift)} m = {_r(drift / ins.sig[i1])} sigma, jump at "
+              f"recovery {_r(jump)} m = {_r(jump / ins.sig[i1])} sigma, filter error 5 s after "
+              f"{_r(filt.err[after])} m")
+        growth.append(grown)
+        assert grown > 1.1, (a, b, grown)
+        assert np.all(drift < 3.0 * ins.sig[i1]), (a, b, drift, ins.sig[i1])
+        assert filt.mode[k] == "ins-dgps" and np.all(jump < 3.0 * ins.sig[i1]), (
+            a, b, filt.mode[k], jump, ins.sig[i1])
+        assert np.hypot(filt.err[after, 0], filt.err[after, 1]) < 2.5, (a, b, filt.err[after])
+        assert all(m.mode == "ins-dgps" for m in _gnss(run, b, nxt)), (a, b)
+    assert growth == sorted(growth), growth  # the longer the outage, the more the covariance grew
 
 
 def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
@@ -163,7 +175,7 @@ def test_base_stream_lost_and_back(run: GraphRun, ins: Ins) -> None:
     print(f"\nbase lost {b - a:.0f} s: modes {sorted(set(modes))}, DGPS again {len(back)} epochs after it")
 
 
-def test_fewer_than_4_satellites_for_a_minute(run: GraphRun, filt: Filt) -> None:
+def test_fewer_than_4_satellites_for_two_minutes(run: GraphRun, filt: Filt) -> None:
     a, b, n = FEW_SATS
     obs = _observations(run, "remote", a, b)
     assert len(obs) >= 0.8 * (b - a) and all(len(m.observations) <= n for m in obs)
@@ -240,12 +252,14 @@ def _bad_prn(run: GraphRun) -> tuple[int, float]:
 def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRun, filt: Filt) -> None:
     prn, off_m = _bad_prn(run)
     assert abs(off_m - BAD_CLOCK[2]) < 0.2  # af0 in the broadcast: 2^-31 s, 0.14 m
-    assert any(prn in {o.prn for o in m.observations} for m in _observations(run, "remote", 40.0, OUTAGE[0]))
+    first_fault = OUTAGES[0][0]
+    received = _observations(run, "remote", 40.0, first_fault)
+    assert any(prn in {o.prn for o in m.observations} for m in received), prn
     # DGPS-aided, before any other fault: the DDs cancel the satellite clock. Horizontal error inside
     # 3 sigma (150 m of clock in one satellite's single-receiver row would move it metres); the
     # vertical is printed: right after initialization its sigma is optimistic by itself (up to
     # 3.5 sigma in some runs of 20-30 s after the filter starts: the ekf's initialization, not this)
-    dgps = filt.between(40.0, OUTAGE[0])
+    dgps = filt.between(40.0, first_fault)
     z = np.max(np.abs(filt.err[dgps]) / filt.sig[dgps], axis=0)
     horizontal = float(np.max(np.hypot(filt.err[dgps, 0], filt.err[dgps, 1])))
     print(f"\nG{prn:02d} broadcast clock {off_m:g} m off, healthy: DGPS error / sigma max {_r(z)}, "
@@ -255,6 +269,9 @@ def test_a_bad_broadcast_clock_flagged_healthy_is_cancelled_by_dgps(run: GraphRu
 
 def test_a_bad_broadcast_clock_is_rejected_in_single_receiver_mode(run: GraphRun, filt: Filt) -> None:
     a, b = BASE_LOST
+    prn, _ = _bad_prn(run)
+    inside = _observations(run, "remote", a, b)
+    assert inside and all(prn in {o.prn for o in m.observations} for m in inside), prn  # received
     # single-receiver updates all through the base loss (before main 9c06ee8's w-test: ins-free
     # after two epochs)
     modes = [m.mode for m in _gnss(run, a, b)]

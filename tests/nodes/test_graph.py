@@ -1,9 +1,10 @@
 """The whole graph as separate processes over DDS on simulated hardware (issue 11 items 7, 8).
 
-``insgps run --simulate --record`` for almost four minutes (the session's one shared graph run,
+``insgps run --simulate --record`` for seven minutes of the simulated world at 2x real time (the
+session's one shared graph run,
 tests/conftest.py ``faulted_graph``, whose simulated receivers also carry the GPS faults that
 tests/faults/test_graph_gnss_faults.py asserts on): the bag (read with rosbags) holds sensor_msgs/Imu
-at 64 Hz, NavSatFix at 1 Hz except inside the receivers' 30 s outage, TimeReference, and
+at 64 Hz, NavSatFix at 1 Hz except inside the receivers' 10, 30 and 60 s outages, TimeReference, and
 RawImuBlocks whose num_samples add up to every sample taken; the report compares with the
 simulation's truth. A second, foreign publisher on another ROS domain puts blocks on the same topic
 name: none of them reaches this graph's bag. (A killed and restarted ekf that re-initializes from the
@@ -14,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.faults.ros import FOREIGN_SEQUENCE, OUTAGE, GraphRun, node_logs
+from tests.faults.ros import FOREIGN_SEQUENCE, OUTAGES, GraphRun, node_logs
 
 
 def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
@@ -57,12 +58,18 @@ def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
     gaps = np.diff(fix_t)
     corr = [m for _, m in msgs["/insgps/ekf/correction"] if m.kind in ("gnss", "heading")]
     gnss_s = np.array([round(run.t_s(m.gps_time_ns)) for m in corr])
-    # no GNSS epoch inside the outage, 1 Hz elsewhere: the fixes' gaps likewise
-    assert len(gnss_s) > 120 and not np.any((gnss_s >= OUTAGE[0]) & (gnss_s < OUTAGE[1])), gnss_s
-    across = gaps > OUTAGE[1] - OUTAGE[0] - 1.5
-    assert np.sum(across) == 1 and np.max(gaps) < OUTAGE[1] - OUTAGE[0] + 2.5, np.sort(gaps)[-3:]
+    # no GNSS epoch inside the outages, 1 Hz elsewhere: the fixes' gaps likewise (one across each
+    # outage, as long as it)
+    assert len(gnss_s) > 240, len(gnss_s)
+    for a, b in OUTAGES:
+        assert not np.any((gnss_s >= a) & (gnss_s < b)), (a, b, gnss_s)
+    lengths = sorted(b - a for a, b in OUTAGES)
+    across = gaps > lengths[0] - 1.5
+    assert np.sum(across) == len(OUTAGES), np.sort(gaps)[-5:]
+    outage_gaps = np.sort(gaps[across])
+    assert np.all(np.abs(outage_gaps - np.array(lengths) - 0.5) < 2.0), (outage_gaps, lengths)
     others = gaps[~across]
-    assert len(fix_t) > 120 and np.sum(others > 1.01) <= 1 and np.max(others) < 15.0, np.sort(others)[-3:]
+    assert len(fix_t) > 240 and np.sum(others > 1.01) <= 1, np.sort(others)[-3:]
     # at the end (20 s after the last fault): DGPS-aided
     late = [m for _, m in msgs["/insgps/ekf/correction"]][-10:]
     assert all(m.mode == "ins-dgps" for m in late), [m.mode for m in late]

@@ -126,7 +126,8 @@ def test_ten_minutes_at_640_hz_lose_no_sample(ros_domain_env: dict[str, str], tm
     folder = _config(tmp_path, realtime_factor=5.0, pps_outages_s=[], drive_minutes=12.0)
     run = tmp_path / "run"
     (run / "logs").mkdir(parents=True)
-    sim_file = prepare_simulation(RunOptions(folder, True, 600.0, startup_lead_s=8.0), run)
+    # 600 s of the world = 120 s of wall time (RunOptions' duration, as insgps run --duration)
+    sim_file = prepare_simulation(RunOptions(folder, True, 600.0 / 5.0, startup_lead_s=8.0), run)
     cfg = _copy_config(RunOptions(folder), run)
     env = ros_domain_env
     sim, ports = _start_sim(sim_file, env, [], run / "logs" / "sim.log")
