@@ -24,6 +24,14 @@ from typing import Any
 
 from insgps_ros.nodes import qos, topics
 
+# Messages a callback takes from its subscription's queue after the one the executor handed it.
+# rclpy's executor costs ~300 us of CPU per message it dispatches (measured: 310-320 us per 64 Hz
+# output in the recorder, against ~20 us to write one into the bag); a take is a few us. A
+# recorder that fell behind (a loaded machine, a world faster than real time) thus catches up
+# instead of losing the 64 Hz outputs past their queue depth; bounded so that one busy topic
+# cannot hold the others back.
+DRAIN_MAX = 200
+
 QOS_OF = {
     topics.EPHEMERIS: qos.LATCHED,
     topics.KEPLER_EPHEMERIS: qos.LATCHED,
@@ -66,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     counts: dict[str, int] = {}
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
     node: Any = Node(RECORDER_NODE)  # the name the sensor nodes wait for (nodes/recorder_wait.py)
+    subscriptions: dict[str, Any] = {}
     for topic in args.topics:
         msgtype = topics.TYPES[topic]
         cls = message_class(msgtype)
@@ -79,8 +88,17 @@ def main(argv: list[str] | None = None) -> int:
         def callback(data: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
             writer.write(topic, msgtype, data, time.time_ns())
             counts[topic] = counts.get(topic, 0) + 1
+            # what has queued up behind it: taken here, not one executor round each
+            sub = subscriptions[topic]
+            for _ in range(DRAIN_MAX):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                writer.write(topic, msgtype, taken[0], time.time_ns())
+                counts[topic] += 1
 
-        node.create_subscription(cls, topic, callback, profile, raw=True)
+        subscriptions[topic] = node.create_subscription(cls, topic, callback, profile, raw=True)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
