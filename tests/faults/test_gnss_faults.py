@@ -21,8 +21,8 @@ orbits of static_pair/base.nav), with faults injected into the observables by
 - the reference satellite (the highest) removed from both receivers for good (it sets): the DDs go
   on with another reference, no jump.
 
-The live graph's simulated receivers do not read these faults yet (config keys to come); this is
-the filter code the ekf node runs, driven without the DDS transport.
+This is the filter code the ekf node runs, driven without the DDS transport; the same faults in the
+same order through the live graph's simulated receivers: tests/faults/test_graph_gnss_faults.py.
 """
 
 from __future__ import annotations
