@@ -13,8 +13,9 @@ covariance, sensor estimates; the mechanization node applies it with re-integrat
 filter's ``NavSatFix`` of the IMU point (ENU covariance in m², status from what the position rests
 on: DGPS -> GBAS_FIX, single receiver -> FIX, free-inertial / aligning -> NO_FIX).
 
-Restart: at start the node listens to the mechanization's ``InsState`` for ``live_reinit_wait_s``;
-if the INS is running (aided or free-inertial) and its time lies within the rows received since,
+Restart: from its first raw IMU block the node listens to the mechanization's ``InsState`` for
+``live_reinit_wait_s`` (an aligning INS ends the wait: a fresh start has no state to take); if the
+INS is running (aided or free-inertial) and its time lies within the rows received since,
 the filter starts from that state and covariance instead of re-initializing from GNSS (no new
 levelling, no heading alignment). Diagnostics: mode, satellites, updates and gated rows per
 measurement type, the last epoch's normalized innovation squared.
@@ -115,8 +116,12 @@ class EkfApp:
         )
         self.filter = LiveFilter(self.options, inputs, rows, live)
         self.fix_frame = p.text("fix_frame_id")
-        self.reinit_until = time.monotonic() + p.number("live_reinit_wait_s")
-        self.pending_ins: Any = None
+        # a restarted ekf takes the running INS's state: it waits for one from its first raw block
+        # on (not from its start: on a loaded machine discovery takes seconds, and a window that had
+        # closed before the first InsState arrived made it level again while the vehicle moved)
+        self.reinit_wait_s = p.number("live_reinit_wait_s")
+        self.reinit_until: float | None = None
+        self.pending_ins: list[Any] = []   # running-INS states of the wait, oldest first
         self.sequence = 0
         self.last: EpochResult | None = None
         self.counts: dict[str, int] = {
@@ -177,6 +182,8 @@ class EkfApp:
         self.counts["blocks"] += 1
         times, samples = convert.raw_imu_samples(msg)
         self.filter.add_samples(times, samples, volts)
+        if self.reinit_until is None:
+            self.reinit_until = time.monotonic() + self.reinit_wait_s
         self._reinitialize_if_possible()
         if not self.filter.initialized and time.monotonic() < self.reinit_until:
             return  # a running INS may still be announced
@@ -224,21 +231,32 @@ class EkfApp:
         self.filter.add_heading(pr.HeadingObservation(h.gps_ns, h.heading_rad, float(sigma)))
 
     def _on_ins(self, msg: Any) -> None:
-        if time.monotonic() > self.reinit_until or self.filter.initialized:
+        waited_out = self.reinit_until is not None and time.monotonic() > self.reinit_until
+        if waited_out or self.filter.initialized:
             self.ctx.node.destroy_subscription(self.ins_sub)
             return
         if msg.mode != msg.MODE_ALIGNING and msg.state_dim == 17:
-            self.pending_ins = msg
+            self.pending_ins.append(msg)
+        elif msg.mode == msg.MODE_ALIGNING and not self.pending_ins:
+            # the INS is aligning itself (a fresh start): there is no running state to take
+            self.reinit_until = time.monotonic()
 
     def _reinitialize_if_possible(self) -> None:
-        msg = self.pending_ins
-        if msg is None or self.filter.initialized:
+        """Start from the newest running-INS state inside the rows received so far. The states are
+        kept: the mechanization's latest is usually ahead of this node's rows (a restarted ekf
+        catches up through a backlog, more so on a loaded machine), so taking only the latest
+        never matched; one older than the rows can never be used and is dropped."""
+        if not self.pending_ins or self.filter.initialized:
             return
-        t, _, pos, vel, q, cov, gyro, accel = convert.ins_state_core(msg)
-        state = StrapdownState(t, pos, vel, q)
-        if self.filter.initialize_from(state, cov, gyro, accel):
-            self.pending_ins = None
-            self.ctx.log.info("re-initialized from the running INS (mechanization node)")
+        store = self.filter.rows.store
+        usable = [m for m in self.pending_ins if store.start_ns <= int(m.gps_time_ns) <= store.end_ns]
+        self.pending_ins = [m for m in self.pending_ins if int(m.gps_time_ns) > store.end_ns]
+        for msg in reversed(usable):
+            t, _, pos, vel, q, cov, gyro, accel = convert.ins_state_core(msg)
+            if self.filter.initialize_from(StrapdownState(t, pos, vel, q), cov, gyro, accel):
+                self.pending_ins = []
+                self.ctx.log.info("re-initialized from the running INS (mechanization node)")
+                return
 
     # ----------------------------------------------------------------- filter
     def _step(self) -> None:

@@ -154,7 +154,8 @@ LIVE_SPECS: tuple[ParamSpec, ...] = (
     _f(
         "live_reinit_wait_s",
         "s",
-        "node: at start, wait this long for a running INS to re-initialize from",
+        "node: from its first raw IMU block, wait this long for a running INS to re-initialize from "
+        "(an aligning INS ends the wait)",
         0.0,
         600.0,
     ),

@@ -1,7 +1,7 @@
 """Process and timing faults in one live graph (issue 14 items 3, 4, 5).
 
 ``insgps run --simulate --record`` (the five nodes, the recorder, the simulated receivers, all real
-processes over DDS), stopped with Ctrl-C (SIGINT) 110 s after the filter is first DGPS-aided, with
+processes over DDS), stopped with Ctrl-C (SIGINT) once the kills and the stall are over, with
 faults injected by real mechanisms:
 
 - the simulation's fault key ``pps_doubled_every_s`` (config/simulation.yaml): a doubled PPS edge
@@ -9,7 +9,7 @@ faults injected by real mechanisms:
   report and, on the timebase's class, by tests/faults/test_timing_faults.py: in this run it would
   fall into the start-up, before the timebase has locked, on a loaded machine);
 - SIGKILL of each node in turn once navigation runs (gps_parser, mechanization, ekf, imu_sampler,
-  timebase, 15-20 s apart);
+  timebase, 5-20 s apart and each once the graph is back in service after the previous one);
 - SIGSTOP of the imu_sampler for 4 s with a 2 s DAQ buffer (``imu_sampler.buffer_s``): a stalled
   reader, the simulated DAQ FIFO overruns and drops the oldest samples.
 
@@ -45,11 +45,15 @@ pytestmark = pytest.mark.skipif(
     reason=f"real broadcast ephemerides {SHARED_DATA}/static_pair/base.nav absent",
 )
 
-# seconds after the filter is first DGPS-aided (the kills start once navigation runs)
-KILLS = (("gps_parser", 5.0), ("mechanization", 20.0), ("ekf", 35.0), ("imu_sampler", 50.0),
-         ("timebase", 70.0))
-STALL_AT_S, STALL_S = 82.0, 5.0
-STOP_AT_S = 110.0
+# each kill this long after the previous one at the earliest, and only once the graph is back in
+# service (ekf DGPS-aided, mechanization AIDED, both reporting since the last restart): a fixed
+# schedule killed the ekf while a restarted mechanization was still aligning on a loaded machine
+# (its restart took over 15 s), so the new ekf had no running INS to take and levelled in motion
+KILLS = (("gps_parser", 5.0), ("mechanization", 15.0), ("ekf", 15.0), ("imu_sampler", 15.0),
+         ("timebase", 20.0))
+RECOVERY_TIMEOUT_S = 180.0   # a restarted node back in service, on a loaded machine
+STALL_AFTER_S, STALL_S = 12.0, 5.0   # after the last kill
+STOP_AFTER_S = 28.0                  # after the stall
 
 
 def _alive(pid: int) -> bool:
@@ -58,6 +62,13 @@ def _alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+def _in_service(listener: Listener) -> bool:
+    with listener.lock:
+        ekf = listener.diagnostics.get("insgps/ekf", {})
+        mech = listener.diagnostics.get("insgps/mechanization", {})
+    return ekf.get("mode") == "ins-dgps" and mech.get("mode") == "AIDED"
 
 
 def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
@@ -86,10 +97,15 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
             ekf = listener.diagnostics.get("insgps/ekf")
             assert launcher.poll() is None and time.monotonic() < deadline, ekf
             time.sleep(0.5)
-        listener.close()
-        t0 = time.monotonic()
-        for name, at in KILLS:
-            time.sleep(max(0.0, t0 + at - time.monotonic()))
+        t0 = t_prev = time.monotonic()
+        for name, after in KILLS:
+            time.sleep(max(0.0, t_prev + after - time.monotonic()))
+            deadline = time.monotonic() + RECOVERY_TIMEOUT_S
+            while not _in_service(listener):
+                assert launcher.poll() is None and time.monotonic() < deadline, (
+                    f"before killing {name}: the graph not back in service", listener.diagnostics)
+                time.sleep(0.5)
+            at = time.monotonic() - t0
             before = json.loads((run_dir / "pids.json").read_text())
             os.kill(before[name], signal.SIGKILL)
             end = time.monotonic() + 20.0
@@ -104,12 +120,17 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
             assert {n: now.get(n) for n in others} == others, f"killing {name} changed another process"
             assert all(_alive(p) for p in others.values()), f"killing {name} took another process with it"
             events.append(f"{name} killed at {at:.0f} s, restarted after {time.monotonic() - t0 - at:.1f} s")
-        time.sleep(max(0.0, t0 + STALL_AT_S - time.monotonic()))
+            with listener.lock:   # in service again means reported by the restarted node
+                listener.diagnostics.pop("insgps/ekf", None)
+                listener.diagnostics.pop("insgps/mechanization", None)
+            t_prev = time.monotonic()
+        listener.close()
+        time.sleep(max(0.0, t_prev + STALL_AFTER_S - time.monotonic()))
         sampler = json.loads((run_dir / "pids.json").read_text())["imu_sampler"]
         os.kill(sampler, signal.SIGSTOP)
         time.sleep(STALL_S)
         os.kill(sampler, signal.SIGCONT)
-        time.sleep(max(0.0, t0 + STOP_AT_S - time.monotonic()))
+        time.sleep(STOP_AFTER_S)
         launcher.send_signal(signal.SIGINT)  # Ctrl-C: everything stops, the report is printed
         output, _ = launcher.communicate(timeout=300)
     finally:
