@@ -25,9 +25,14 @@ class Listener:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
 
         self.context: Any = rclpy.Context()  # type: ignore[attr-defined]
-        rclpy.init(context=self.context)
+        # pytest keeps its own SIGINT handling: no rclpy signal handlers (and their C++ thread) in
+        # the test process (a CI run's pytest aborted at exit, "terminate called without an active
+        # exception", after a test with a Listener had failed)
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.closed = False
         self.node: Any = Node("fault_listener", context=self.context)
         self.lock = threading.Lock()
         self.counts: dict[str, int] = {t: 0 for t in topics}
@@ -59,11 +64,16 @@ class Listener:
             return
 
     def close(self) -> None:
+        """Idempotent: also called from a test's ``finally``."""
         import rclpy
 
-        self.node.destroy_node()
+        if self.closed:
+            return
+        self.closed = True
         rclpy.try_shutdown(context=self.context)  # type: ignore[attr-defined]
-        self.thread.join(timeout=2.0)
+        self.thread.join(timeout=30.0)   # the spin loop sees the context end within its 0.1 s timeout
+        self.executor.shutdown()
+        self.node.destroy_node()
 
 
 # --- shared by the live-graph tests (tests/nodes/test_graph.py, tests/faults/test_graph_*.py)

@@ -134,6 +134,7 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
         launcher.send_signal(signal.SIGINT)  # Ctrl-C: everything stops, the report is printed
         output, _ = launcher.communicate(timeout=300)
     finally:
+        listener.close()
         stop_launcher(launcher)  # a failed assertion: stop the graph
     logs = node_logs(run_dir)
     assert launcher.returncode == 0, output[-4000:] + logs
