@@ -39,7 +39,7 @@ from insgps_ros.nav.live.outputs import nav_output
 from insgps_ros.nav.live.rows import RowBuilder
 from insgps_ros.nav.strapdown import StrapdownState
 from insgps_ros.nodes import convert, qos, topics
-from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, run_node
+from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, run_node, take_waiting
 from insgps_ros.params import ekf as spec
 from insgps_ros.params.files import config_path
 from insgps_ros.params.gnss import load_gnss_settings
@@ -161,12 +161,8 @@ class EkfApp:
         ephemerides at a bag's start reached the ekf over 40 s of data at 20x, the first
         correction 38 s late)."""
         for sub in self.input_subs:
-            for _ in range(_MAX_TAKE):
-                with sub.handle:
-                    got = sub.handle.take_message(sub.msg_type, sub.raw)
-                if got is None:
-                    break
-                sub.callback(got[0])
+            for msg in take_waiting(sub, _MAX_TAKE):
+                sub.callback(msg)
 
     def _on_block(self, msg: Any) -> None:
         self._take_waiting_inputs()

@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from insgps_ros.nodes.msgcheck import message_class
     from insgps_ros.nodes.recorder_wait import RECORDER_NODE
+    from insgps_ros.nodes.skeleton import take_waiting
 
     parser = argparse.ArgumentParser(prog="python -m insgps_ros.nodes.recorder")
     parser.add_argument("--out", type=Path, required=True, help="bag folder to create")
@@ -89,13 +90,8 @@ def main(argv: list[str] | None = None) -> int:
             writer.write(topic, msgtype, data, time.time_ns())
             counts[topic] = counts.get(topic, 0) + 1
             # what has queued up behind it: taken here, not one executor round each
-            sub = subscriptions[topic]
-            for _ in range(DRAIN_MAX):
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                writer.write(topic, msgtype, taken[0], time.time_ns())
+            for queued in take_waiting(subscriptions[topic], DRAIN_MAX):
+                writer.write(topic, msgtype, queued, time.time_ns())
                 counts[topic] += 1
 
         subscriptions[topic] = node.create_subscription(cls, topic, callback, profile, raw=True)

@@ -29,7 +29,7 @@ import resource
 import sys
 import threading
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -174,6 +174,18 @@ def _settle_process(node: Any, params: Params) -> None:
         )
     else:
         node.get_logger().info(f"SCHED_FIFO priority {priority} for its threads")
+
+
+def take_waiting(sub: Any, limit: int) -> Iterator[Any]:
+    """The messages already queued on subscription ``sub`` (at most ``limit``), taken directly: the
+    executor hands out one message per subscription per round at ~300 us of CPU each, a take costs
+    a few us (used by the ekf before a step and by the recorder to catch up)."""
+    for _ in range(limit):
+        with sub.handle:
+            got = sub.handle.take_message(sub.msg_type, sub.raw)
+        if got is None:
+            return
+        yield got[0]
 
 
 def publish(publisher: Any, msg: Any) -> bool:
