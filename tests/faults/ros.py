@@ -107,12 +107,13 @@ def edited_config(folder: Path, edits: dict[str, dict[str, object]]) -> Path:
     return folder
 
 
-def stop_launcher(launcher: subprocess.Popen[str]) -> None:
-    """Ctrl-C for a launcher still running (a failed assertion): SIGKILL would orphan its graph."""
+def stop_launcher(launcher: subprocess.Popen[str], timeout_s: float = 90.0) -> None:
+    """Ctrl-C for a launcher (or node) still running (a failed assertion): SIGKILL would orphan its
+    graph; SIGKILL only if it has not ended after ``timeout_s``."""
     if launcher.poll() is None:
         launcher.send_signal(signal.SIGINT)
         try:
-            launcher.wait(timeout=90)
+            launcher.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             launcher.kill()
             launcher.wait()

@@ -10,7 +10,6 @@ warning naming the topics. The whole graph: tests/nodes/test_graph.py
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import time
@@ -23,7 +22,7 @@ from insgps_ros.nav.gnss.types import ObservationEpoch, ReceiverRole
 from insgps_ros.nodes import topics
 from insgps_ros.params.files import config_path
 from tests.conftest import SHARED_DATA
-from tests.faults.ros import read_bag
+from tests.faults.ros import read_bag, stop_launcher
 
 UBX = SHARED_DATA / "receivers" / "ubx" / "ubx_20080526.ubx"
 PREFIX_BYTES = 10_000  # the log's first 10 observation epochs
@@ -61,16 +60,6 @@ def _wait_for(log: Path, text: str, proc: subprocess.Popen[str], within_s: float
         time.sleep(0.2)
 
 
-def _stop(proc: subprocess.Popen[str]) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def _expected(tmp: Path) -> list[int]:
     data = UBX.read_bytes()[:PREFIX_BYTES]
     (tmp / "remote.ubx").write_bytes(data)
@@ -99,8 +88,8 @@ def test_first_epochs_wait_for_a_late_recorder(tmp_path: Path, ros_domain_env: d
         time.sleep(2.0)  # the burst reaches the recorder
     finally:
         if recorder is not None:
-            _stop(recorder)
-        _stop(parser)
+            stop_launcher(recorder, timeout_s=30.0)
+        stop_launcher(parser, timeout_s=30.0)
     text = log.read_text()
     assert "recorder_wait_timeout_s" not in text, text[-3000:]
     got = [int(m.gps_time_ns) for _, m in read_bag(bag).get(topics.REMOTE_OBS, [])]
@@ -120,7 +109,7 @@ def test_without_a_recorder_the_node_goes_on_after_the_timeout(
     try:
         out, _ = listener.communicate(timeout=150)
     finally:
-        _stop(parser)
+        stop_launcher(parser, timeout_s=30.0)
         if listener.poll() is None:
             listener.kill()
     text = log.read_text()

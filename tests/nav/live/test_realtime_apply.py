@@ -4,6 +4,8 @@ correction equal to the filter's state reproduces the filter's trajectory exactl
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from insgps_ros.nav import earth
@@ -33,12 +35,18 @@ def _turning_samples(seconds: float) -> tuple[np.ndarray, np.ndarray]:
     return t, x
 
 
-def test_apply_restarts_with_the_rates_of_the_row_holding_the_epoch() -> None:
+def _realtime_ins(history_s: float, aided_timeout_s: float) -> tuple[RealtimeIns, Any, Any]:
+    """The mechanization node's RealtimeIns from the shipped config, with its settings."""
     mech = load_mechanization()
     channels, _ = load_channels()
     cfg = ekf_params.load_ekf_settings().filter
     ins = RealtimeIns(ImuCompensator(mech.design, mech.compensation, channels, mech.tolerance_ns), cfg,
-                      mech.strapdown, history_s=30.0, aided_timeout_s=3.0)
+                      mech.strapdown, history_s=history_s, aided_timeout_s=aided_timeout_s)
+    return ins, mech, cfg
+
+
+def test_apply_restarts_with_the_rates_of_the_row_holding_the_epoch() -> None:
+    ins, mech, cfg = _realtime_ins(history_s=30.0, aided_timeout_s=3.0)
     t, x = _turning_samples(12.0)
     for k in range(0, len(t), 64):
         ins.add_samples(t[k : k + 64], x[k : k + 64], volts=False)
@@ -72,11 +80,7 @@ def test_a_correction_older_than_the_history_is_refused_counted_and_the_sigmas_g
     """The ekf lagging more than ``history_s`` (the loaded machine of README "The daemon"): its
     correction is refused and counted, the INS keeps integrating, reports free-inertial after
     ``aided_timeout_s`` and its published position sigma grows row by row (honest, not frozen)."""
-    mech = load_mechanization()
-    channels, _ = load_channels()
-    cfg = ekf_params.load_ekf_settings().filter
-    ins = RealtimeIns(ImuCompensator(mech.design, mech.compensation, channels, mech.tolerance_ns), cfg,
-                      mech.strapdown, history_s=5.0, aided_timeout_s=1.0)
+    ins, _, _ = _realtime_ins(history_s=5.0, aided_timeout_s=1.0)
     t, x = _turning_samples(14.0)
     first = 4 * 640
     for k in range(0, first, 64):
