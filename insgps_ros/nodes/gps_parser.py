@@ -85,6 +85,7 @@ class ParserApp:
         node.create_subscription(ClockModel, topics.CLOCK_MODEL, self._on_clock, qos.EVENTS)
         # decoded records held, in order, until the recorder listens (insgps run --record)
         self.hold_lock = threading.Lock()
+        self.first_epoch_logged: set[str] = set()
         self.held: list[tuple[str, Any]] | None = []
         self.recorder_wait = RecorderWait(
             ctx,
@@ -177,9 +178,16 @@ class ParserApp:
 
     def _publish(self, role: str, record: Any) -> None:
         """Publish a decoded record, or hold it while the recorder wait lasts (:mod:`.recorder_wait`)."""
-        if isinstance(record, ObservationEpoch) and record.role is ReceiverRole.REMOTE:
-            # the other roles' week resolution needs GPS time now, not when the held records go out
-            self.reference_ns = self.reference_ns or record.gps_ns
+        if isinstance(record, ObservationEpoch):
+            role_name = record.role.name.lower()
+            if role_name not in self.first_epoch_logged:
+                # what a bag's start is checked against: a receiver that streamed before this node
+                # opened its port lost those epochs live, not only in the bag
+                self.first_epoch_logged.add(role_name)
+                self.ctx.log.info(f"first {role_name} observation epoch decoded: GPS ns {record.gps_ns}")
+            if record.role is ReceiverRole.REMOTE:
+                # the other roles' week resolution needs GPS time now, not when the held records go out
+                self.reference_ns = self.reference_ns or record.gps_ns
         with self.hold_lock:
             if self.held is not None:
                 self.held.append((role, record))

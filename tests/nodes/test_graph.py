@@ -13,6 +13,8 @@ running INS: tests/faults/test_graph_faults.py.)
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from tests.faults.ros import FOREIGN_SEQUENCE, OUTAGES, GraphRun, node_logs
@@ -85,12 +87,9 @@ def test_simulated_graph_records_everything(faulted_graph: GraphRun) -> None:
 def test_bag_holds_the_run_from_its_start(faulted_graph: GraphRun) -> None:
     """With ``--record`` the sensor nodes hold their first message until the recorder's subscription
     is matched (nodes/recorder_wait.py): the bag starts with the run's first RawImuBlock (sequence 0,
-    sample 0) and the simulation's first GNSS epoch of both receivers. Before, the recorder
+    sample 0) and the first GNSS epoch the gps_parser decoded of both receivers. Before, the recorder
     subscribed after the nodes had started publishing on the volatile raw topics (a quiet 150 s run
     lost 136 blocks and the first epoch, and its offline replay started one epoch after the live ekf)."""
-    from insgps_ros.params.gnss_sim import load_simulation_config
-    from insgps_ros.params.simulation import load_simulation
-
     run = faulted_graph
     assert run.returncode == 0, run.output[-3000:] + node_logs(run.run_dir, 3000)
     for node in ("timebase", "imu_sampler", "gps_parser"):
@@ -99,10 +98,16 @@ def test_bag_holds_the_run_from_its_start(faulted_graph: GraphRun) -> None:
     blocks = [m for _, m in run.messages["/insgps/imu/raw"]]
     assert (blocks[0].sequence, blocks[0].first_sample_index) == (0, 0), (blocks[0].sequence,
                                                                           blocks[0].first_sample_index)
-    interval_ns = round(load_simulation_config(
-        load_simulation(run.run_dir / "simulation.yaml").config_file("gnss_sim.yaml")).interval_s * 1e9)
-    for topic in ("/insgps/gps/remote/observations", "/insgps/gps/master/observations"):
+    # the first epoch of each receiver the gps_parser decoded is the bag's first: nothing it
+    # published went past the recorder (a receiver that streamed before the parser had opened its
+    # port, on a slow start, lost those epochs live: not the recorder's, so not asserted here)
+    parser_log = (run.run_dir / "logs" / "gps_parser.log").read_text()
+    for role in ("remote", "master"):
+        topic = f"/insgps/gps/{role}/observations"
+        decoded = re.findall(rf"first {role} observation epoch decoded: GPS ns (\d+)", parser_log)
+        assert decoded, parser_log[-2000:]
         first = min(int(m.gps_time_ns) for _, m in run.messages[topic])
-        # within half an interval: a receiver's tags carry its clock bias (the master's ~2 ms)
-        assert abs(first - run.first_epoch_ns) < interval_ns // 2, (
-            f"{topic}: first epoch in the bag {run.t_s(first):+.3f} s from the simulation's first")
+        assert first == int(decoded[0]), (
+            f"{topic}: first epoch in the bag {run.t_s(first):+.3f} s, the parser's first decoded "
+            f"{run.t_s(int(decoded[0])):+.3f} s from the simulation's first")
+        print(f"{topic}: first epoch {run.t_s(first):+.3f} s from the simulation's first")
