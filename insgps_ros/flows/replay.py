@@ -21,6 +21,14 @@ What a bag may lack, and what is done (each said in :attr:`ReplayResult.notes`):
 - gaps in the IMU samples (lost blocks, a recorder restarted): the run is split at each gap longer
   than the resampler bridges, each part processed on its own (the filter re-initializes from GNSS
   after the gap) and the parts' rows concatenated; counted;
+- sample times that step back (the clock model jumped: a sampler that tagged its first blocks on
+  the timebase's coarse first model before the PPS-disciplined one, a re-acquisition): a new part
+  at the step, as the live nodes' RowBuilder does (:mod:`insgps_ros.nav.live.rows`); the earlier
+  part's rows that the samples after the step cover again are superseded (the newer model is the
+  timebase's better knowledge), counted (``imu_rows_superseded``), not used, so the solution stays
+  in time order; counted (``imu_time_steps_back``) and said, as are blocks stamped while the clock
+  was not locked (``STATUS_TIME_UNLOCKED``) with their largest time sigma; a block whose own sample
+  times do not increase is not used (counted);
 - a message type from another version of the messages: BagError naming the type (:mod:`.reader`);
 - a bag cut short: read to its last complete message.
 """
@@ -132,6 +140,8 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
     seg_w: list[list[Any]] = [[]]
     seg_f: list[list[Any]] = [[]]
     last_index: int | None = None
+    steps_back: list[float] = []        # seconds the sample times stepped back, per step
+    max_unlocked_sigma_ns = 0.0
     for m in bag.messages(set(wanted)):
         msg = bag.deserialize(m)
         if m.topic == tp.RAW_IMU:
@@ -159,8 +169,28 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
             last_index = int(msg.first_sample_index) + int(msg.num_samples)
             counts["imu_samples"] += int(msg.num_samples)
             counts["imu_lost_samples_reported"] += int(msg.lost_samples)
+            if int(msg.status) & int(msg.STATUS_TIME_UNLOCKED):
+                counts["imu_blocks_time_unlocked"] += 1
+                max_unlocked_sigma_ns = max(max_unlocked_sigma_ns, float(msg.time_sigma_ns))
             times, samples = convert.raw_imu_samples(msg)
             assert resampler is not None
+            if len(times) > 1 and np.any(np.diff(times) <= 0):
+                counts["imu_blocks_times_not_increasing"] += 1     # no order to interpolate in
+                counts["imu_samples_not_used"] += len(times)
+                continue
+            last_t = resampler.last_time_ns
+            if len(times) and last_t is not None and int(times[0]) <= last_t:
+                # the sample times went back: the clock model jumped (the first PPS edge after
+                # coarse time, a re-acquisition). As the live nodes (nav/live/rows.py RowBuilder): a
+                # new part from these samples, not across the jump
+                counts["imu_time_steps_back"] += 1
+                steps_back.append((last_t - int(times[0])) / 1e9 + 1.0 / rate)
+                resampler = GridResampler(mech.design.sample_period_ns)
+                compensator.averager.reset()
+                if seg_t[-1]:
+                    seg_t.append([])
+                    seg_w.append([])
+                    seg_f.append([])
             for grid, values in resampler.process(times, samples):
                 av = compensator.averager
                 if av.next_sample_ns is not None and int(grid[0]) != av.next_sample_ns:
@@ -213,19 +243,42 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
             fix = _receiver_fix(msg, convert)
             if fix is not None:
                 fixes.append(fix)
-    segments = []
-    for t, w, f in zip(seg_t, seg_w, seg_f, strict=True):
-        if t:
-            rows = ImuRows(np.concatenate(t), np.vstack(w), np.vstack(f), mech.design.output_period_ns)
-            if len(rows) >= 64:
-                segments.append(rows)
-            else:
-                counts["imu_segments_too_short"] += 1
+    dt_ns = mech.design.output_period_ns
+    parts = [(np.concatenate(t), np.vstack(w), np.vstack(f)) for t, w, f in zip(seg_t, seg_w, seg_f,
+                                                                               strict=True) if t]
+    # After a step back, the samples after it cover again the time the part before it ends in, on
+    # the newer clock model (the timebase's better knowledge: a PPS edge after coarse time, a
+    # re-acquisition): the earlier part's rows from there on are superseded, counted, not used
+    # (kept, the solution would go back in time and hold two states for one time)
+    kept = []
+    for k, (t, w, f) in enumerate(parts):
+        later = min((int(p[0][0]) - dt_ns for p in parts[k + 1:]), default=None)
+        if later is not None:
+            keep = t <= later
+            counts["imu_rows_superseded"] += int(len(t) - np.count_nonzero(keep))
+            t, w, f = t[keep], w[keep], f[keep]
+        if len(t) >= 64:
+            kept.append(ImuRows(t, w, f, dt_ns))
+        elif len(t):
+            counts["imu_segments_too_short"] += 1
+    segments = sorted(kept, key=lambda r: r.start_ns)
     if not segments:
         raise BagError(f"{bag.path}: {tp.RAW_IMU} holds too few samples for one second of rows")
-    if counts["imu_gaps"]:
-        notes.append(f"{counts['imu_gaps']} gap(s) in the IMU samples: processed as {len(segments)} parts, "
-                     "each initialized from GNSS")
+    if counts["imu_blocks_time_unlocked"]:
+        notes.append(f"{counts['imu_blocks_time_unlocked']} IMU block(s) stamped while the timebase was not "
+                     f"locked to PPS (STATUS_TIME_UNLOCKED; time sigma up to "
+                     f"{max_unlocked_sigma_ns / 1e6:.3g} ms)")
+    if steps_back:
+        notes.append(f"the IMU sample times stepped back {len(steps_back)} time(s) (by up to "
+                     f"{max(steps_back):.3f} s: the clock model jumped): a new part at each; "
+                     f"{counts['imu_rows_superseded'] * dt_ns / 1e9:.2f} s of rows before a step, covered "
+                     f"again by the samples after it, not used")
+    if counts["imu_gaps"] or steps_back:
+        notes.append(f"{counts['imu_gaps']} gap(s) and {len(steps_back)} step(s) back in the IMU samples: "
+                     f"processed as {len(segments)} parts, each initialized from GNSS")
+    if counts["imu_blocks_times_not_increasing"]:
+        notes.append(f"{counts['imu_blocks_times_not_increasing']} IMU block(s) whose own sample times do "
+                     f"not increase: not used ({counts['imu_samples_not_used']} samples)")
     remote.sort(key=lambda e: e.gps_ns)
     master.sort(key=lambda e: e.gps_ns)
     headings.sort(key=lambda h: h.gps_ns)

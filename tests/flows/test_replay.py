@@ -167,3 +167,72 @@ def test_make_bag_writes_each_ephemeris_when_a_receiver_has_it(files_bag: Path) 
         else:
             assert gps_log == gps_last
     assert inside > 0 and int((times == first).sum()) < len(eph_msgs)
+
+
+def _copy_retagged(src: Path, dst: Path, blocks: int, shift_ns: int) -> Path:
+    """The bag with its first ``blocks`` RawImuBlocks tagged ``shift_ns`` late on a coarse clock
+    (STATUS_TIME_UNLOCKED, time sigma 204 ms), as the sampler tagged the first blocks on the
+    timebase's first (TIM-TP only) clock model before the PPS one: the sample times step back there."""
+    import dataclasses
+
+    from insgps_ros.io.bags import BagRecorder
+    from insgps_ros.io.bags.reader import open_bag
+    from insgps_ros.io.bags.typestore import typestore
+
+    store = typestore()
+    bag = open_bag(src)
+    k = 0
+    with BagRecorder(dst) as rec:
+        for m in bag.messages():
+            data = m.data
+            if m.topic == "/insgps/imu/raw" and k < blocks:
+                k += 1
+                msg = bag.deserialize(m)
+                times = np.asarray(msg.sample_gps_time_ns, dtype=np.int64)
+                msg = dataclasses.replace(
+                    msg, first_sample_gps_time_ns=msg.first_sample_gps_time_ns + shift_ns,
+                    sample_gps_time_ns=times + shift_ns if len(times) else times,
+                    status=int(msg.status) | int(msg.STATUS_TIME_UNLOCKED), time_sigma_ns=204e6)
+                data = store.serialize_cdr(msg, m.msgtype)
+            rec.write(m.topic, m.msgtype, data, m.log_time_ns)
+    return dst
+
+
+def test_bag_whose_sample_times_step_back_replays_as_the_live_nodes_take_it(
+        files_bag: Path, tmp_path: Path) -> None:
+    """The sample times step back 0.475 s (re-tagged on a better clock model): a new part there, as
+    the live RowBuilder does; the rows before the step that the samples after it cover again are
+    superseded (counted, not used), the solution stays in time order and on the truth."""
+    from insgps_ros.io.bags.reader import open_bag
+
+    shift = 475_000_000
+    bag = _copy_retagged(files_bag, tmp_path / "stepback", 200, shift)
+    raw = [m for m in open_bag(bag).messages({"/insgps/imu/raw"})]
+    first = open_bag(bag).deserialize(raw[0]).first_sample_gps_time_ns
+    after = open_bag(bag).deserialize(raw[200]).first_sample_gps_time_ns
+    res = rp.replay(bag, lever_arm_b_m=np.array([0.25, 1.10, 1.35]))
+    c = res.inputs.counts
+    assert c["imu_time_steps_back"] == 1 and c["imu_blocks_time_unlocked"] == 200
+    assert len(res.inputs.segments) == 2 and c["imu_gaps"] == 0
+    # the first part ends where the second starts: 0.475 s of its rows superseded (64 Hz)
+    assert abs(c["imu_rows_superseded"] - 0.475 * 64) <= 2
+    assert res.inputs.segments[0].end_ns <= res.inputs.segments[1].start_ns < after
+    assert res.inputs.segments[0].start_ns >= first - 10**9 // 64
+    assert any("stepped back 1 time(s)" in n for n in res.notes)
+    assert any("not locked to PPS" in n for n in res.notes)
+    t = res.forward.gps_ns
+    assert np.all(np.diff(t) > 0) and len(t) > 64 * 150
+    if res.smoothed is not None:
+        assert np.all(np.diff(res.smoothed.gps_ns) > 0)
+    truth = read_trajectory(DATA / "truth.csv")
+    sol = res.smoothed if res.smoothed is not None else res.forward
+    common, i, j = np.intersect1d(sol.gps_ns, truth.gps_ns, return_indices=True)
+    keep = common > after + 30 * 10**9
+    assert keep.sum() > 64 * 100
+    dh = sol.height_m[i[keep]] - truth.values["height_m"][j[keep]]
+    assert np.sqrt(np.mean(dh**2)) < 0.05
+    # the CLI writes it into report.md and prints it
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--lever-arm=0.25,1.10,1.35", "--no-output-bag"]) == 0
+    report = (out / "report.md").read_text()
+    assert "stepped back 1 time(s)" in report and '"imu_time_steps_back": 1' in report
