@@ -29,7 +29,7 @@ imu_sampler:
     rate_error_sigma_ppm: 50.0         # DAQ timebase accuracy (M-series: 50 ppm)
     trigger_latency_sigma_ns: 100.0    # PFI digital edge start trigger
     uniform_tolerance_ns: 1000.0       # per-sample times when the samples are more than 1 us off the grid
-    max_pending_blocks: 640            # 10 s at 10 samples per block before a clock model arrives
+    max_pending_blocks: 640            # 10 s at 10 samples per block held until the timebase locks to PPS
     nidaq_device: "Dev1"
     nidaq_channels: "ai0,ai1,ai2,ai3,ai4,ai5,ai6"
     nidaq_terminal_config: "DIFF"      # the MotionPak outputs are referred to its own ground (§2.2)

@@ -267,7 +267,8 @@ def read_inputs(bag: Bag, gnss_settings: GnssSettings, mech: mechanization.Mecha
     if counts["imu_blocks_time_unlocked"]:
         notes.append(f"{counts['imu_blocks_time_unlocked']} IMU block(s) stamped while the timebase was not "
                      f"locked to PPS (STATUS_TIME_UNLOCKED; time sigma up to "
-                     f"{max_unlocked_sigma_ns / 1e6:.3g} ms)")
+                     + (f"{max_unlocked_sigma_ns / 1e6:.1f} ms)" if max_unlocked_sigma_ns >= 1e6 else
+                        f"{max_unlocked_sigma_ns / 1e3:.1f} us)"))
     if steps_back:
         notes.append(f"the IMU sample times stepped back {len(steps_back)} time(s) (by up to "
                      f"{max(steps_back):.3f} s: the clock model jumped): a new part at each; "

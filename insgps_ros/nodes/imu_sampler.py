@@ -6,6 +6,8 @@ timebase's latest ``ClockModel`` (subscribed; the model is the local clock's, so
 on the timebase's host), sequence numbers and overrun/unlocked status bits, and each becomes one
 ``insgps_msgs/RawImuBlock`` (volts, SENSOR QoS). Diagnostics: blocks, samples, lost samples,
 overruns, restarts, blocks stamped unlocked, blocks waiting for a clock model, the measured rate.
+Blocks wait for the timebase's PPS lock (not its coarse first model) before they are tagged
+(:mod:`insgps_ros.io.daq.tagger`).
 With ``wait_for_recorder`` (``insgps run --record``) the DAQ starts only once the recorder's
 subscription is matched (:mod:`.recorder_wait`: before ``backend.start()``, so the simulated DAQ
 counts no gap and a nidaqmx task is not started yet).
@@ -71,6 +73,7 @@ class SamplerApp:
         self.lock = threading.Lock()
         self.estimate: ClockEstimate | None = None
         self.locked = False
+        self.disciplined = False       # the timebase has locked to PPS (ClockModel not FREE_RUN)
         self.stop = threading.Event()
         self.errors: list[str] = []
         self.rate_window: list[tuple[float, int]] = []
@@ -90,6 +93,7 @@ class SamplerApp:
         with self.lock:
             self.estimate = estimate
             self.locked = msg.status == msg.STATUS_LOCKED
+            self.disciplined = msg.status != msg.STATUS_FREE_RUN
 
     def _run(self) -> None:
         # with insgps run --record: the DAQ starts once the recorder listens (nodes/recorder_wait.py),
@@ -114,8 +118,14 @@ class SamplerApp:
             if block is None:
                 continue
             with self.lock:
-                estimate, locked = self.estimate, self.locked
-            for tagged in self.tagger.tag(block, estimate, locked):
+                estimate, locked, disciplined = self.estimate, self.locked, self.disciplined
+            expired = self.tagger.counts["pps_wait_expired"]
+            out = self.tagger.tag(block, estimate, locked, disciplined)
+            if self.tagger.counts["pps_wait_expired"] > expired:
+                self.ctx.log.warning(f"no PPS lock after {self.settings.tagger.max_pending_blocks} blocks "
+                                     "(max_pending_blocks): tagging on the coarse clock model from now on "
+                                     "(STATUS_TIME_UNLOCKED; the times step when the PPS model comes)")
+            for tagged in out:
                 if tagged.lost_samples:
                     self.ctx.log.warning(
                         f"{tagged.lost_samples} samples lost before block {tagged.sequence} (DAQ overrun)"
@@ -166,6 +176,7 @@ class SamplerApp:
             (t0, n0), (t1, n1) = self.rate_window[0], self.rate_window[-1]
             rate = (n1 - n0) / (t1 - t0) if t1 > t0 else rate
         values: dict[str, Any] = {"backend": self.backend.name, "rate_hz": f"{rate:.1f}", **counts,
+                                  "pending_blocks": self.tagger.pending_blocks,
                                   "recorder_wait": self.recorder_wait.state}
         if self.errors:
             values["last_error"] = self.errors[-1]

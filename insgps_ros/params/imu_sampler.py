@@ -76,7 +76,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "uniform_tolerance_ns", float, "ns", "send per-sample times when the samples deviate more", 0.0
     ),
-    ParamSpec("max_pending_blocks", int, "", "blocks held while no clock model has arrived yet", 1),
+    ParamSpec("max_pending_blocks", int, "",
+              "blocks held until the timebase locks to PPS (then: coarse time, or dropped without any)", 1),
     ParamSpec("nidaq_device", str, "", "nidaqmx: device name (NI MAX)"),
     ParamSpec(
         "nidaq_channels", str, "", "nidaqmx: 7 analogue inputs, comma separated (gyro xyz, accel xyz, temp)"

@@ -12,10 +12,21 @@ without ROS. Per ``timing_mode`` (:mod:`insgps_ros.nav.timing.sample_timer`):
 
 The global ``first_sample_index`` counts every sample the DAQ took since the sampler started, so a
 jump in it *is* the number of samples lost; such a block carries ``STATUS_DAQ_OVERRUN`` and the
-counters say how many. Until the first clock model arrives, blocks wait (up to
-``max_pending_blocks``; beyond that the oldest are dropped and counted, loudly, rather than stamped
-with a made-up time). ``STATUS_TIME_UNLOCKED`` marks blocks stamped while the clock was not locked to
-PPS. Per-sample times are sent when the samples are not uniform at the nominal rate to within
+counters say how many. Until the timebase has locked to PPS (a ``ClockModel`` not FREE_RUN: LOCKED,
+or HOLDOVER after a lock), blocks wait, up to ``max_pending_blocks``, and are then tagged on that
+model: it holds each sample's local time, so samples taken before the lock get their times from the
+disciplined model (extrapolated back a few seconds on a drift from three edges: tens of
+microseconds), not from the coarse first model (the receiver's time message alone, ~0.5 s off), and
+the stream does not step back when the PPS model replaces the coarse one (DESIGN.md: never stamp
+with a rough time when a better one is known; README "Bags"). Beyond ``max_pending_blocks``: with a
+coarse model, the waiting blocks and all later ones are tagged on it (a timebase without PPS keeps
+working; no sample lost; flagged ``STATUS_TIME_UNLOCKED``, their time sigma the coarse one; counted
+as ``coarse_time_blocks``); once a disciplined model was seen, a coarse one that follows (a
+restarted timebase, before it locks again) is not used: the blocks keep the last disciplined model,
+its sigma grown, flagged unlocked (``blocks_on_an_earlier_pps_model``); without any model, the
+oldest are dropped and counted, loudly, rather than stamped with a made-up time.
+``STATUS_TIME_UNLOCKED`` marks blocks stamped while the clock was not locked to PPS. Per-sample
+times are sent when the samples are not uniform at the nominal rate to within
 ``uniform_tolerance_ns`` (a 100 ppm clock drifts 10 µs over a 64-sample block).
 """
 
@@ -91,14 +102,23 @@ class SampleTagger:
         self._timers: dict[int, SampleTimer] = {}
         self._segment_base: dict[int, int] = {}        # global index of each segment's sample 0
         self._first_anchor_gps: int | None = None
+        self._stopped_waiting = False      # waited max_pending_blocks for a lock: coarse time from then on
+        self._disciplined_clock: ClockEstimate | None = None     # the latest PPS-disciplined model
 
     def on_segment(self, start: SegmentStart) -> None:
         self._segments[start.segment] = start
         if start.segment > 0:
             self.counts["daq_restarts"] += 1
 
-    def tag(self, block: DaqBlock, clock: ClockEstimate | None, locked: bool) -> list[TaggedBlock]:
-        """Tag ``block`` (and any that waited for a clock); ``clock``: the latest clock model or None."""
+    @property
+    def pending_blocks(self) -> int:
+        """Blocks waiting for a clock model (module docstring)."""
+        return len(self._pending)
+
+    def tag(self, block: DaqBlock, clock: ClockEstimate | None, locked: bool,
+            disciplined: bool) -> list[TaggedBlock]:
+        """Tag ``block`` (and any that waited for a clock); ``clock``: the latest clock model or None;
+        ``locked``: it is locked to PPS now; ``disciplined``: it has been (status not FREE_RUN)."""
         self._pending.append(block)
         if clock is None:
             while len(self._pending) > self.settings.max_pending_blocks:
@@ -106,11 +126,26 @@ class SampleTagger:
                 self.counts["dropped_no_clock_blocks"] += 1
                 self.counts["dropped_no_clock_samples"] += dropped.num_samples
             return []
+        if disciplined:
+            self._disciplined_clock = clock
+        elif self._disciplined_clock is not None:
+            # a coarse model after a disciplined one (a restarted timebase before its lock): the
+            # earlier PPS model, extrapolated (its sigma grows), is the better time (module docstring)
+            clock, locked, disciplined = self._disciplined_clock, False, True
+            self.counts["blocks_on_an_earlier_pps_model"] += len(self._pending)
+        if not disciplined and not self._stopped_waiting:
+            if len(self._pending) <= self.settings.max_pending_blocks:
+                return []          # wait for the PPS-disciplined model (module docstring)
+            self._stopped_waiting = True
+            self.counts["pps_wait_expired"] += 1
         out = []
         while self._pending:
             tagged = self._tag_one(self._pending.popleft(), clock, locked)
             if tagged is not None:
                 out.append(tagged)
+                if not disciplined:
+                    self.counts["coarse_time_blocks"] += 1
+                    self.counts["coarse_time_samples"] += tagged.num_samples
         return out
 
     # ----------------------------------------------------------------- internals

@@ -64,7 +64,7 @@ def _read(backend: NidaqBackend, tagger: SampleTagger, n_blocks: int, pause_afte
         block = backend.read_block(2.0)
         if block is None:
             continue
-        for tagged in tagger.tag(block, clock, True):
+        for tagged in tagger.tag(block, clock, True, True):
             out.append((tagged, decode_index(block.samples)))
         if pause_after is not None and len(out) == pause_after:
             time.sleep(pause_s)             # the reader stalls: the DAQ buffer overflows

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 
@@ -81,8 +82,9 @@ def test_tags_against_truth_with_a_live_paced_timebase() -> None:
             assert block is not None
             with lock:
                 estimate = timebase.estimate() if timebase.has_time else None
-                locked = timebase.status(block.read_local_ns) is ClockStatus.LOCKED
-            for t in tagger.tag(block, estimate, locked):
+                status = timebase.status(block.read_local_ns)
+            for t in tagger.tag(block, estimate, status is ClockStatus.LOCKED,
+                                status is not ClockStatus.FREE_RUN):
                 index = t.first_sample_index + np.arange(t.num_samples)
                 local = start.armed_local_ns + index * daq.period_ns
                 tagged.append((t, clock.true_at_array(local)))
@@ -91,6 +93,17 @@ def test_tags_against_truth_with_a_live_paced_timebase() -> None:
         pps.close()
         daq.close()
     errors = []
+    # the blocks waited for the PPS lock (not tagged on the TIM-TP-only first model, 0.3 s off
+    # here): from the first sample on, every tag within 1 ms of the truth, and the times never go back
+    first_err = np.concatenate([
+        (out.sample_gps_ns if out.sample_gps_ns is not None
+         else out.first_gps_ns + np.arange(out.num_samples) * tagger.period_ns) - truth
+        for out, truth in tagged])
+    assert tagged[0][0].first_sample_index == 0
+    print(f"\nfrom sample 0 (before the lock too): max tag error {np.max(np.abs(first_err)) / 1e3:.1f} us")
+    assert np.max(np.abs(first_err)) < 1_000_000, np.max(np.abs(first_err))
+    assert all(b.first_gps_ns > a.first_gps_ns for (a, _), (b, _) in itertools.pairwise(tagged))
+    assert tagger.counts["coarse_time_blocks"] == 0
     for out, truth in tagged:
         assert out.status & STATUS_SIMULATED
         if not out.status & STATUS_TIME_UNLOCKED and out.first_gps_ns > EPOCH + 20 * NS_PER_S:
@@ -121,7 +134,7 @@ def test_a_stalled_reader_loses_samples_and_is_told() -> None:
     for i in range(6):
         block = daq.read_block(1.0)
         assert block is not None
-        out += tagger.tag(block, exact, True)
+        out += tagger.tag(block, exact, True, True)
         if i == 2:
             time.sleep(0.15)                    # 1.5 simulated s > the 0.5 s buffer
     gap = out[3]
@@ -139,9 +152,55 @@ def test_blocks_wait_for_the_first_clock_model() -> None:
     for _ in range(5):
         block = daq.read_block(1.0)
         assert block is not None
-        assert tagger.tag(block, None, False) == []
+        assert tagger.tag(block, None, False, False) == []
     assert tagger.counts["dropped_no_clock_blocks"] == 2
     assert tagger.counts["dropped_no_clock_samples"] == 128
+
+
+def test_blocks_wait_for_the_pps_lock_not_the_coarse_first_model() -> None:
+    """A coarse model (the receiver's time message alone: 0.475 s off) does not tag: the blocks wait
+    for the disciplined one, which tags them all, from sample 0, without a step back; a timebase
+    that never locks: after max_pending_blocks the blocks go out on the coarse model, flagged and
+    counted, none lost."""
+    from insgps_ros.nav.timing.discipline import ClockEstimate
+
+    world, clock = _world(20.0)
+    daq = _daq(world, clock, ideal=True)
+    start = daq.start()
+    exact = ClockEstimate(start.armed_local_ns, clock.true_at(start.armed_local_ns) - start.armed_local_ns,
+                          0.0, -100_000.0, np.diag([1.0, 1.0]), 0.0, 0.0)
+    coarse = ClockEstimate(start.armed_local_ns, exact.offset_ns + 475_000_000, 0.0, 0.0,
+                           np.diag([0.2e9**2, 1e10]), 0.0, 0.0)
+    waiting = SampleTagger(TaggerSettings(max_pending_blocks=5), simulated=True)
+    never = SampleTagger(TaggerSettings(max_pending_blocks=3), simulated=True)
+    waiting.on_segment(start)
+    never.on_segment(start)
+    got: list[TaggedBlock] = []
+    coarse_out: list[TaggedBlock] = []
+    for i in range(6):
+        block = daq.read_block(1.0)
+        assert block is not None
+        out = waiting.tag(block, coarse if i < 4 else exact, False, i >= 4)
+        assert (out == []) == (i < 4)
+        got += out
+        coarse_out += never.tag(block, coarse, False, False)
+    assert [b.first_sample_index for b in got] == list(range(0, 6 * 64, 64))
+    t = np.concatenate([b.first_gps_ns + np.arange(b.num_samples) * waiting.period_ns for b in got])
+    true = clock.true_at_array(start.armed_local_ns + np.arange(6 * 64) * daq.period_ns)
+    assert np.max(np.abs(t - true)) < 10_000          # the exact model: within 10 us, none 0.475 s off
+    assert waiting.counts["coarse_time_blocks"] == 0 and waiting.counts["pps_wait_expired"] == 0
+    # never locked: 3 blocks held, the 4th releases all on the coarse model, and later ones at once
+    assert [b.first_sample_index for b in coarse_out] == list(range(0, 6 * 64, 64))
+    assert never.counts["pps_wait_expired"] == 1 and never.counts["coarse_time_blocks"] == 6
+    assert all(b.status & STATUS_TIME_UNLOCKED for b in coarse_out)
+    assert never.counts.get("dropped_no_clock_samples", 0) == 0 and never.pending_blocks == 0
+    # a restarted timebase's coarse first model after the disciplined one: not used
+    block = daq.read_block(1.0)
+    assert block is not None
+    (after,) = waiting.tag(block, coarse, False, False)
+    assert after.first_sample_index == 6 * 64 and after.status & STATUS_TIME_UNLOCKED
+    assert abs(after.first_gps_ns - clock.true_at(start.armed_local_ns + 6 * 64 * daq.period_ns)) < 10_000
+    assert waiting.counts["blocks_on_an_earlier_pps_model"] == 1
 
 
 def test_refusals() -> None:
