@@ -13,10 +13,16 @@ gnss:
     # constellations of SPP, DGPS and the filter's double differences (G GPS, E Galileo, C BeiDou,
     # R GLONASS; comma-separated), each with its signal (RINEX 3 code without the type letter): one receiver
     # clock per system in SPP, one reference satellite per system in the double differences
+    # Galileo, BeiDou and GLONASS take a preference list: per system and epoch the first signal the
+    # receiver (both receivers in DGPS) tracks on some satellite, never a mix within a system.
+    # BeiDou B3I first: 10.23 Mchip/s against B1I's 2.046, so about a fifth of the code noise and
+    # long-delay multipath, and the broadcast clock refers to B3I (no group delay to apply). On the
+    # static pair (Septentrio) the DD code residuals per satellite scatter 0.06-0.3 m on B3I against
+    # 0.2-0.7 m on B1I; receivers without B3I (u-blox F9P) fall back to B1I.
     systems: "G,E,C"
     signal: "1C"                          # GPS L1 C/A
-    signal_galileo: "1C"                  # Galileo E1 (I/NAV ephemerides, BGD(E1,E5b))
-    signal_beidou: "2I"                   # BeiDou B1I (D1/D2 ephemerides, TGD1); "6I" B3I (no group delay)
+    signal_galileo: "1C"                  # Galileo E1 (I/NAV ephemerides, BGD(E1,E5b)); also 1X, 1B
+    signal_beidou: "6I,2I"                # BeiDou B3I (no group delay), else B1I (TGD1); also 2X
     signal_glonass: "1C"                  # GLONASS L1 C/A (FDMA: the carrier of each satellite's channel)
     elevation_mask_deg: 10.0
     # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver.

@@ -38,9 +38,10 @@ def _f(
 SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("systems", str, "", "constellations the solvers use: letters G, E, C, R, comma-separated"),
     ParamSpec("signal", str, "", "GPS signal code (RINEX 3 without type letter)", choices=("1C",)),
-    ParamSpec("signal_galileo", str, "", "Galileo signal code", choices=("1C", "1X", "1B")),
-    ParamSpec("signal_beidou", str, "", "BeiDou signal code", choices=("2I", "2X", "6I")),
-    ParamSpec("signal_glonass", str, "", "GLONASS signal code (FDMA)", choices=("1C", "1P")),
+    # Galileo, BeiDou, GLONASS: a signal or a preference list ("6I,2I"), checked in _constellations
+    ParamSpec("signal_galileo", str, "", "Galileo signal code(s), most preferred first"),
+    ParamSpec("signal_beidou", str, "", "BeiDou signal code(s), most preferred first"),
+    ParamSpec("signal_glonass", str, "", "GLONASS signal code(s) (FDMA), most preferred first"),
     _f("elevation_mask_deg", "deg", "elevation mask", 0.0, 60.0),
     _f("pseudorange_sigma_floor_m", "m", "DD: pseudorange sigma floor per receiver", 0.0, 100.0),
     _f("pseudorange_sigma_elevation_m", "m", "DD: pseudorange sigma / sin(el) term", 0.0, 100.0),
@@ -151,11 +152,26 @@ def _constellations(p: Params) -> tuple[SystemSignal, ...]:
     if bad or not letters or len(set(letters)) != len(letters):
         raise p.error("systems", f"value {p.text('systems')!r} not allowed; expected distinct letters of "
                       "G (GPS), E (Galileo), C (BeiDou), R (GLONASS), comma-separated")
-    signal = {"G": p.text("signal"), "E": p.text("signal_galileo"), "C": p.text("signal_beidou"),
-              "R": p.text("signal_glonass")}
+    signal = {x: _signal_preferences(p, key) for x, key in _SIGNAL_KEYS.items()}
     sigma = {"G": p.number("spp_broadcast_sigma_m"), "E": p.number("spp_broadcast_sigma_galileo_m"),
              "C": p.number("spp_broadcast_sigma_beidou_m"), "R": p.number("spp_broadcast_sigma_glonass_m")}
-    return tuple(SystemSignal(_SYSTEM_LETTERS[x], signal[x], sigma[x]) for x in letters)
+    return tuple(SystemSignal(_SYSTEM_LETTERS[x], signal[x][0], sigma[x], signal[x][1:]) for x in letters)
+
+
+_SIGNAL_KEYS = {"G": "signal", "E": "signal_galileo", "C": "signal_beidou", "R": "signal_glonass"}
+# the signals whose ephemeris clock reference and group delay (ephemeris.for_signal) the solvers know
+_SIGNAL_CHOICES = {"signal": ("1C",), "signal_galileo": ("1C", "1X", "1B"),
+                   "signal_beidou": ("2I", "2X", "6I"), "signal_glonass": ("1C", "1P")}
+
+
+def _signal_preferences(p: Params, key: str) -> tuple[str, ...]:
+    """A signal key's codes, most preferred first ("6I,2I"); each one of ``_SIGNAL_CHOICES``."""
+    codes = [c.strip() for c in p.text(key).split(",")]
+    allowed = _SIGNAL_CHOICES[key]
+    if not codes or any(c not in allowed for c in codes) or len(set(codes)) != len(codes):
+        raise p.error(key, f"value {p.text(key)!r} not allowed; expected distinct codes of "
+                      f"{', '.join(allowed)}, comma-separated, most preferred first")
+    return tuple(codes)
 
 
 def build(p: Params) -> GnssSettings:

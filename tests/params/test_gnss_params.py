@@ -50,3 +50,16 @@ def test_masks_convert_to_radians() -> None:
                                             "remote_outages_s": [1.0, 2.0]})
     assert sim.building_mask[0] == pytest.approx((math.radians(350), math.radians(10), math.radians(40)))
     assert sim.remote_outages_s == ((1.0, 2.0),)
+
+
+def test_signal_preference_lists() -> None:
+    """signal_beidou "6I,2I" (shipped): B3I first, B1I where the receiver has no B3I; a code the
+    solvers cannot use, or a repeated one, is refused naming the key and value."""
+    from insgps_ros.nav.gnss.types import GnssSystem
+    beidou = {s.system: s for s in load_gnss_settings().solver.systems()}[GnssSystem.BEIDOU]
+    assert beidou.preferences == ("6I", "2I")
+    single = load_gnss_settings(overrides={"signal_beidou": "2I"}).dd.systems()
+    assert {s.system: s for s in single}[GnssSystem.BEIDOU].preferences == ("2I",)
+    for bad in ("6I,7I", "2I,2I", "", "6I,"):
+        with pytest.raises(ConfigError, match=rf"signal_beidou.*{bad!r}.*not allowed"):
+            load_gnss_settings(overrides={"signal_beidou": bad})

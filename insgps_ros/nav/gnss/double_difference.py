@@ -512,8 +512,9 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     rem: dict[str, SignalObservation] = {}
     mas: dict[str, SignalObservation] = {}
     for sysig in config.systems():
-        r_sig = pair.remote.signals(sysig.system, sysig.signal)
-        m_sig = pair.master.signals(sysig.system, sysig.signal)
+        signal = sysig.choose(pair.remote, pair.master)      # the same signal at both receivers
+        r_sig = pair.remote.signals(sysig.system, signal)
+        m_sig = pair.master.signals(sysig.system, signal)
         for prn in sorted(set(r_sig) | set(m_sig)):
             key = sat_key(sysig.system, prn)
             r_obs, m_obs = r_sig.get(prn), m_sig.get(prn)
@@ -521,11 +522,11 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
                 counts["not at both receivers"] += 1
                 continue
             assert r_obs is not None and m_obs is not None
-            eph = store.select(prn, pair.remote.gps_ns, sysig.system, sysig.signal)
+            eph = store.select(prn, pair.remote.gps_ns, sysig.system, signal)
             if eph is None:
                 counts["no valid ephemeris"] += 1
                 continue
-            eph = for_signal(eph, sysig.signal)
+            eph = for_signal(eph, signal)
             if isinstance(eph, GlonassEphemeris):
                 signals.fill_glonass_frequency(r_obs, eph.frequency_channel)
                 signals.fill_glonass_frequency(m_obs, eph.frequency_channel)

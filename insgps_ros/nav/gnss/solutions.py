@@ -424,16 +424,17 @@ def _spp_input(epoch: ObservationEpoch, store: EphemerisStore, config: SolverCon
     observations: dict[str, SignalObservation] = {}
     systems = config.systems()
     for j, sysig in enumerate(systems):
-        for prn, obs in epoch.signals(sysig.system, sysig.signal).items():
+        signal = sysig.choose(epoch)
+        for prn, obs in epoch.signals(sysig.system, signal).items():
             key = sat_key(sysig.system, prn)
             if not math.isfinite(obs.pseudorange_m):
                 skipped["no pseudorange"] += 1
                 continue
-            eph = store.select(prn, epoch.gps_ns, sysig.system, sysig.signal)
+            eph = store.select(prn, epoch.gps_ns, sysig.system, signal)
             if eph is None:
                 skipped["no valid ephemeris"] += 1
                 continue
-            eph = for_signal(eph, sysig.signal)
+            eph = for_signal(eph, signal)
             if isinstance(eph, GlonassEphemeris):
                 signals.fill_glonass_frequency(obs, eph.frequency_channel)
             if not batch.pseudorange_plausible(obs.pseudorange_m):
@@ -728,7 +729,7 @@ def doppler_velocity(sol: SppSolution, epoch: ObservationEpoch, config: SolverCo
     """
     if observations is None:
         observations = {sat_key(o.system, o.prn): o for s in config.systems()
-                        for o in epoch.signals(s.system, s.signal).values()}
+                        for o in epoch.signals(s.system, s.choose(epoch)).values()}
     rates: dict[str, float] = {}
     for key in sol.prns:
         o = observations[key]

@@ -56,11 +56,35 @@ _RINEX_LETTERS = {
 @dataclass(frozen=True, slots=True)
 class SystemSignal:
     """One constellation as the solvers use it: its signal (RINEX code without the type letter)
-    and the sigma of its broadcast orbit and clock (m, SPP error budget)."""
+    and the sigma of its broadcast orbit and clock (m, SPP error budget).
+
+    ``alternatives`` are signals to fall back on, in order, where the receivers do not track
+    ``signal`` (config ``signal_beidou: "6I,2I"``: B3I, else B1I). :meth:`choose` picks one
+    signal per system and epoch, never a mix: the satellites of a system share a receiver code
+    bias only within one signal, which is what lets one clock per system (SPP) or one reference
+    satellite per system (double differences) absorb it.
+    """
 
     system: GnssSystem
     signal: str
     broadcast_sigma_m: float = 0.0
+    alternatives: tuple[str, ...] = ()
+
+    @property
+    def preferences(self) -> tuple[str, ...]:
+        return (self.signal, *self.alternatives)
+
+    def choose(self, *epochs: ObservationEpoch) -> str:
+        """The first of :attr:`preferences` that every one of ``epochs`` (one receiver, or the
+        remote and master of a pair) observes with a pseudorange on some satellite of the
+        system; ``signal`` when none does."""
+        if not self.alternatives:
+            return self.signal
+        for signal in self.preferences:
+            if all(any(o.system == self.system and o.signal == signal and math.isfinite(o.pseudorange_m)
+                       for o in epoch.observations) for epoch in epochs):
+                return signal
+        return self.signal
 
 
 def sat_key(system: GnssSystem, prn: int) -> str:

@@ -115,11 +115,13 @@ def test_b3i_users_apply_no_group_delay(walk_decoded) -> None:  # type: ignore[n
 
 def test_walk_gps_galileo_beidou_spp_every_epoch_within_a_metre(walk_decoded) -> None:  # type: ignore[no-untyped-def]
     """Issue 13 acceptance: walk_0827 UBX alone, G+E+C: all 536 epochs, bias-removed horizontal
-    RMS <= 1.0 m against the receiver's RTK (G+E before BeiDou: 1.09 m)."""
+    RMS <= 1.0 m against the receiver's RTK (G+E before BeiDou: 1.09 m). The shipped config as it
+    is: its BeiDou preference "6I,2I" finds the B3I this receiver tracks."""
     if not POS_FILE.is_file():
         pytest.skip(f"{POS_FILE} is absent")
     records, _ = walk_decoded
-    settings = load_gnss_settings(overrides={"systems": "G,E,C", **B3I})
+    settings = load_gnss_settings()
+    assert [s.system.rinex_letter for s in settings.solver.systems()] == ["G", "E", "C"]
     store = EphemerisStore(settings.ephemeris, [r for r in records if isinstance(r, GpsEphemeris)])
     reference = receiver_rtk(POS_FILE, records)
     keys = np.array(sorted(reference))

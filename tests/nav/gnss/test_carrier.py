@@ -115,7 +115,7 @@ def test_tdcp_velocity_of_a_moving_receiver_and_an_undetected_slip() -> None:
 
 def test_static_pair_dgps_smoothed_and_tdcp_velocity() -> None:
     """Real static pair, every system, carrier smoothing and TDCP (config as shipped). Before
-    smoothing: RMS E/N/U 0.17 / 0.11 / 0.31 m; RTKLIB's Doppler velocity 0.007 / 0.010 / 0.019 m/s."""
+    smoothing: RMS E/N/U 0.09 / 0.06 / 0.24 m; RTKLIB's Doppler velocity 0.007 / 0.010 / 0.019 m/s."""
     from insgps_ros.io.rinex import read_obs
     from insgps_ros.nav import earth
     from insgps_ros.nav.gnss.types import ReceiverRole
@@ -139,8 +139,9 @@ def test_static_pair_dgps_smoothed_and_tdcp_velocity() -> None:
     assert len(sols) == 301 and all(x.mode == "dgps" for x in sols)
     err = np.array([helpers.enu(truth, x.pos_e - truth) for x in sols])
     rms = np.sqrt(np.mean(err**2, axis=0))
-    assert rms[1] < 0.15 and rms[2] < 0.2, rms                 # north, up (unsmoothed 0.11, 0.31)
-    assert rms[0] < 0.2, rms                                   # east: a 0.13-0.19 m offset stays
+    # issue 13's acceptance 0.15 / 0.25 / 0.40 m; measured 0.07 / 0.01 / 0.14 m with BeiDou B3I
+    # (shipped "6I,2I"); with B1I 0.19 / 0.10 / 0.15 m (its DD code biases, up to 1.8 m on a GEO)
+    assert np.all(rms < [0.10, 0.10, 0.25]), rms
     vel = np.array([helpers.enu(truth, x.vel_e) for x in sols if x.tdcp is not None])
     assert len(vel) == 299
     # DD Doppler alone 0.005 / 0.006 / 0.014 m/s; RTKLIB 0.007 / 0.010 / 0.019

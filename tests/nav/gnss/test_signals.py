@@ -52,3 +52,23 @@ def test_rinex_letters_use_the_same_table() -> None:
             got = rinex_carrier(system.rinex_letter, band + "X", 2)
             assert got == expected or (math.isnan(got) and math.isnan(expected))
     assert math.isnan(rinex_carrier("Z", "1C"))
+
+
+def test_one_signal_per_system_from_the_preference_list() -> None:
+    """SystemSignal.choose: the first preferred signal every given epoch observes (with a
+    pseudorange) on some satellite of the system, the same for all of its satellites."""
+    from insgps_ros.nav.gnss.types import ObservationEpoch, SystemSignal
+
+    def epoch(*obs: tuple[int, str, float]) -> ObservationEpoch:
+        return ObservationEpoch(0, [SignalObservation(GnssSystem.BEIDOU, prn, sig, pseudorange_m=p)
+                                    for prn, sig, p in obs] + [SignalObservation(GnssSystem.GPS, 1, "6I", 2.2e7)])
+
+    bds = SystemSignal(GnssSystem.BEIDOU, "6I", 1.0, ("2I",))
+    septentrio = epoch((1, "2I", 3.8e7), (1, "6I", 3.8e7), (23, "2I", 2.4e7))
+    ublox_f9p = epoch((1, "2I", 3.8e7), (1, "7I", 3.8e7))
+    assert bds.choose(septentrio) == "6I"                  # B3I although C23 has only B1I
+    assert bds.choose(ublox_f9p) == "2I"
+    assert bds.choose(septentrio, ublox_f9p) == "2I"       # DGPS: a signal both receivers track
+    assert bds.choose(epoch((1, "6I", math.nan), (1, "2I", 3.8e7))) == "2I"   # B3I without code
+    assert bds.choose(epoch()) == "6I"                     # nothing tracked: the first preference
+    assert SystemSignal(GnssSystem.BEIDOU, "2I").choose(septentrio) == "2I"
