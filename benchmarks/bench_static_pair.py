@@ -28,11 +28,13 @@ import numpy as np
 from insgps_ros.flows.gnss import receiver_type
 from insgps_ros.io.rinex import read_nav_file, read_obs, read_obs_header
 from insgps_ros.nav import earth
-from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+from insgps_ros.nav.gnss.ephemeris import EphemerisStore, for_signal
 from insgps_ros.nav.gnss.pipeline import PipelineStats, dgps_solutions, spp_solutions
-from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
+from insgps_ros.nav.gnss.propagation import KlobucharCoefficients, path_from_pseudorange
+from insgps_ros.nav.gnss.signals import carrier_frequency_hz
 from insgps_ros.nav.gnss.smoothing import HatchSmoother
 from insgps_ros.nav.gnss.solutions import cov_enu
+from insgps_ros.nav.gnss.types import SPEED_OF_LIGHT_MPS, GnssSystem
 from insgps_ros.params.gnss import load_gnss_settings
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "static_pair"
@@ -153,6 +155,87 @@ def _solution_figures(settings: Any, store: EphemerisStore, iono: KlobucharCoeff
     return {tag + k: v for k, v in figures.items()}
 
 
+CARRIER_SIGNALS = {GnssSystem.GPS: "1C", GnssSystem.GALILEO: "1C", GnssSystem.BEIDOU: "2I"}
+CARRIER_GRID_M = (0.4, 0.02, 0.03, 0.002)     # coarse half-width and step, fine half-width and step
+
+
+def _carrier_baseline_check(store: EphemerisStore, base: np.ndarray, rover: np.ndarray) -> dict[str, Any]:
+    """Is the reference baseline right? The ambiguity function of the L1/E1/B1I carrier double
+    differences (one reference satellite per system, present all along): mean cos(2 pi r / lambda)
+    of the DD carrier minus the DD range at the reference coordinates shifted by an ENU offset,
+    maximised over a grid. It knows nothing of the code: near 1 at a zero offset means the
+    reference baseline holds to millimetres, and a constant code-DGPS offset is in the code."""
+    rows: dict[tuple[int, str], dict[int, tuple[float, np.ndarray, float, float]]] = {}
+    rv = {e.gps_ns: e for e in read_obs(DATA / "rover.obs", systems=tuple(CARRIER_SIGNALS))}
+    bs = {e.gps_ns: e for e in read_obs(DATA / "base.obs", systems=tuple(CARRIER_SIGNALS))}
+    for t in sorted(set(rv) & set(bs)):
+        for system, sig in CARRIER_SIGNALS.items():
+            ro, bo = rv[t].signals(system, sig), bs[t].signals(system, sig)
+            for prn in set(ro) & set(bo):
+                a, b = ro[prn], bo[prn]
+                eph = store.select(prn, t, system, sig)
+                phases = (a.carrier_phase_cycles, b.carrier_phase_cycles)
+                if eph is None or not np.all(np.isfinite(phases)):
+                    continue
+                eph = for_signal(eph, sig)
+                pa = path_from_pseudorange(eph, t, a.pseudorange_m, rover)
+                pb = path_from_pseudorange(eph, t, b.pseudorange_m, base)
+                if pa.elevation_rad < math.radians(10.0):
+                    continue
+                lam = SPEED_OF_LIGHT_MPS / carrier_frequency_hz(system, sig)
+                sd = lam * (a.carrier_phase_cycles - b.carrier_phase_cycles) - (pa.range_m - pb.range_m)
+                rows.setdefault((t, system.rinex_letter), {})[prn] = (
+                    sd, (pa.sat_pos_e - rover) / pa.range_m, lam, pa.elevation_rad)
+    epochs = len({t for t, _ in rows})
+    seen: dict[tuple[str, int], list[float]] = {}
+    for (_, letter), sats in rows.items():
+        for prn, row in sats.items():
+            seen.setdefault((letter, prn), []).append(row[3])
+    refs: dict[str, tuple[int, float]] = {}
+    for (letter, prn), els in seen.items():
+        if len(els) == epochs and (letter not in refs or np.mean(els) > refs[letter][1]):
+            refs[letter] = (prn, float(np.mean(els)))
+    resid, du, lam = [], [], []
+    for (_, letter), sats in rows.items():
+        if letter not in refs or refs[letter][0] not in sats:
+            continue
+        ref = sats[refs[letter][0]]
+        for prn, row in sats.items():
+            if prn != refs[letter][0]:
+                resid.append(row[0] - ref[0])
+                du.append(row[1] - ref[1])
+                lam.append(row[2])
+    r, d, w = np.array(resid), np.array(du), np.array(lam)
+    r_e_l = earth.dcm_e_l(*earth.ecef_to_geodetic(rover)[:2])
+
+    def ambiguity(offsets_l: np.ndarray) -> np.ndarray:
+        out = np.empty(len(offsets_l))
+        for i in range(0, len(offsets_l), 500):
+            shift = -(d @ (offsets_l[i:i + 500] @ r_e_l.T).T)     # DD range change for the offset
+            out[i:i + 500] = np.cos(2 * np.pi * (r[:, None] - shift) / w[:, None]).mean(axis=0)
+        return out
+
+    def grid(half: float, step: float) -> np.ndarray:
+        g = np.arange(-half, half + step / 2, step)
+        return np.stack([x.ravel() for x in np.meshgrid(g, g, g, indexing="ij")], axis=1)
+
+    coarse = grid(*CARRIER_GRID_M[:2])
+    sub = slice(None, None, max(1, len(r) // 600))       # a few hundred DDs find the peak
+    r_all, d_all, w_all = r, d, w
+    r, d, w = r_all[sub], d_all[sub], w_all[sub]
+    start = coarse[int(np.argmax(ambiguity(coarse)))]
+    r, d, w = r_all, d_all, w_all
+    fine = start + grid(*CARRIER_GRID_M[2:])
+    values = ambiguity(fine)
+    best = fine[int(np.argmax(values))]
+    at_reference = float(ambiguity(np.zeros((1, 3)))[0])
+    return {"carrier_check_dds": len(r), "carrier_check_ambiguity_at_reference": round(at_reference, 4),
+            "carrier_check_best_offset_e_m": round(float(best[0]), 3),
+            "carrier_check_best_offset_n_m": round(float(best[1]), 3),
+            "carrier_check_best_offset_u_m": round(float(best[2]), 3),
+            "carrier_check_ambiguity_best": round(float(values.max()), 4)}
+
+
 def run() -> dict[str, Any]:
     if not DATA.is_dir():
         raise FileNotFoundError(f"{DATA} is absent")
@@ -169,6 +252,7 @@ def run() -> dict[str, Any]:
     if header is not None:
         figures["base_header_minus_reference_m"] = round(float(np.linalg.norm(header - base)), 3)
 
+    figures.update(_carrier_baseline_check(store, base, rover))
     figures.update(_solution_figures(settings, store, iono, base, rover, ""))
     gps_only = load_gnss_settings(overrides={"systems": "G"}).for_receiver(kind)
     figures.update(_solution_figures(gps_only, store, iono, base, rover, "gps_only_"))
@@ -177,6 +261,8 @@ def run() -> dict[str, Any]:
                                          base, rover, tag))
     raw = load_gnss_settings(overrides={"carrier_smoothing": False}).for_receiver(kind)
     figures.update(_solution_figures(raw, store, iono, base, rover, "unsmoothed_"))
+    b1i = load_gnss_settings(overrides={"signal_beidou": "2I"}).for_receiver(kind)   # before B3I first
+    figures.update(_solution_figures(b1i, store, iono, base, rover, "b1i_"))
 
     with tempfile.TemporaryDirectory() as tmp:
         common = ["gnss", "--remote", str(DATA / "rover.obs"), "--nav", str(DATA / "base.nav")]

@@ -31,7 +31,7 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
-from insgps_ros.io.receivers import bds_d1, gal_inav, gps_lnav
+from insgps_ros.io.receivers import bds_d1, bds_d2, gal_inav, gps_lnav
 from insgps_ros.io.receivers.types import FixType, IonoUtcParameters, ReceiverFix
 from insgps_ros.nav.gnss import signals
 from insgps_ros.nav.gnss.types import (
@@ -131,6 +131,7 @@ class UbxDecoder:
         self._lnav = gps_lnav.LnavAssembler()
         self._inav = gal_inav.InavAssembler()
         self._d1 = bds_d1.D1Assembler()
+        self._d2 = bds_d2.D2Assembler()
 
     @property
     def time_reference_ns(self) -> int:
@@ -210,8 +211,8 @@ class UbxDecoder:
         gnss_id, sig_id, count = int(msg.gnssId), int(msg.sigId), int(msg.numWords)
         if gnss_id == 2 and sig_id == 1 and count == 8:
             return self._gal_inav(msg)
-        if gnss_id == 3 and sig_id in (0, 4) and count == 10 and 5 < int(msg.svId) < 59:
-            return self._bds_d1(msg)
+        if gnss_id == 3 and sig_id in (0, 4) and count == 10:
+            return self._bds_d1(msg)         # D1 (MEO/IGSO) or D2 (GEO), by the satellite
         if gnss_id != 0 or sig_id != 0 or count != 10:
             self.skipped["sfrbx_not_gps_lnav"] += 1
             return []
@@ -233,14 +234,20 @@ class UbxDecoder:
         return [eph] if eph is not None else []
 
     def _bds_d1(self, msg: Any) -> list[Record]:
-        """BeiDou D1 subframe of a MEO/IGSO satellite, B1I or B3I (:mod:`bds_d1`)."""
+        """BeiDou D1 subframe of a MEO/IGSO satellite (:mod:`bds_d1`) or D2 subframe of a GEO
+        (C01-C05, C59-C63: :mod:`bds_d2`), B1I or B3I; words and parity are the same."""
+        prn = int(msg.svId)
+        geo = prn <= 5 or prn >= 59
         sub, why = bds_d1.subframe_bits(_dwords(msg, 10))
         if sub is None:
             self.skipped[f"sfrbx_beidou_{why.replace(' ', '_')}"] += 1
-            log.debug("%s: BeiDou C%02d D1 subframe refused: %s", self.receiver_id or "ubx",
-                      int(msg.svId), why)
+            log.debug("%s: BeiDou C%02d %s subframe refused: %s", self.receiver_id or "ubx", prn,
+                      "D2" if geo else "D1", why)
             return []
-        eph = self._d1.add(int(msg.svId), sub)
+        rejected = self._d2.rejected
+        eph = self._d2.add(prn, sub) if geo else self._d1.add(prn, sub)
+        if self._d2.rejected > rejected:
+            self.skipped["sfrbx_beidou_d2_toc_not_toe"] += 1
         return [eph] if eph is not None else []
 
     def _sfrb(self, msg: Any) -> list[Record]:

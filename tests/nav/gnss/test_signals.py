@@ -60,8 +60,9 @@ def test_one_signal_per_system_from_the_preference_list() -> None:
     from insgps_ros.nav.gnss.types import ObservationEpoch, SystemSignal
 
     def epoch(*obs: tuple[int, str, float]) -> ObservationEpoch:
+        other = SignalObservation(GnssSystem.GALILEO, 1, "6I", 2.2e7)   # another system's code
         return ObservationEpoch(0, [SignalObservation(GnssSystem.BEIDOU, prn, sig, pseudorange_m=p)
-                                    for prn, sig, p in obs] + [SignalObservation(GnssSystem.GPS, 1, "6I", 2.2e7)])
+                                    for prn, sig, p in obs] + [other])
 
     bds = SystemSignal(GnssSystem.BEIDOU, "6I", 1.0, ("2I",))
     septentrio = epoch((1, "2I", 3.8e7), (1, "6I", 3.8e7), (23, "2I", 2.4e7))
