@@ -137,8 +137,9 @@ def test_walk_gps_and_galileo_spp_solves_every_epoch(walk_decoded: tuple[list, o
 
 def test_walk_cn0_weighting_of_the_ublox_profile(walk_decoded: tuple[list, object]) -> None:
     """Issue 13 item 3: C/N0 weighting with the u-blox profile (what `receiver_type: auto` picks
-    for a UBX log) brings the bias-removed horizontal RMS from 1.09 m to 0.74 m; without it the
-    acceptance of 1.0 m is missed."""
+    for a UBX log) brings the bias-removed horizontal RMS with GPS+Galileo from 1.09 m to 0.74 m;
+    without it the acceptance of 1.0 m is missed. With the shipped G+E+C (BeiDou on B3I, which
+    this receiver tracks): 0.79 m -> 0.69 m."""
     if not POS_FILE.is_file():
         pytest.skip(f"{POS_FILE} is absent")
     records, _ = walk_decoded
@@ -146,8 +147,8 @@ def test_walk_cn0_weighting_of_the_ublox_profile(walk_decoded: tuple[list, objec
     keys = np.array(sorted(reference))
     epochs = [r for r in records if isinstance(r, ObservationEpoch)]
     rms = {}
-    for kind in ("generic", "ublox"):
-        settings = load_gnss_settings().for_receiver(kind)
+    for kind, systems in (("generic", "G,E"), ("ublox", "G,E"), ("generic", "G,E,C"), ("ublox", "G,E,C")):
+        settings = load_gnss_settings(overrides={"systems": systems}).for_receiver(kind)
         store = EphemerisStore(settings.ephemeris, [r for r in records if isinstance(r, GpsEphemeris)])
         sols = list(spp_solutions(epochs, store, settings.solver, settings.solver.klobuchar_default))
         assert len(sols) == 536
@@ -158,5 +159,6 @@ def test_walk_cn0_weighting_of_the_ublox_profile(walk_decoded: tuple[list, objec
             err.append(earth.dcm_e_l(lat, lon).T @ (sol.pos_e - truth))
         e = np.array(err)
         e -= e.mean(axis=0)
-        rms[kind] = math.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))
-    assert rms["ublox"] <= 1.0 < rms["generic"], rms
+        rms[kind, systems] = math.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2))
+    assert rms["ublox", "G,E"] <= 1.0 < rms["generic", "G,E"], rms
+    assert rms["ublox", "G,E,C"] < rms["generic", "G,E,C"] <= 1.0, rms
