@@ -18,6 +18,13 @@ ekf:
     gyro_drift_time_constant_s: 600.0
     accel_bias_sigma_mg: 2.0                 # the shipped calibration leaves 1.2-2.3 mg (bench_filter tilt_floor)
     accel_bias_time_constant_s: 1800.0
+    # Gyro scale factor left after calibration: the calibration's scale factors hold at one temperature;
+    # Table 2.2's temperature coefficient < 0.03 %/°C read as 2 sigma, over the ~15 °C warm-up (fig. 2.6):
+    # 0.2 %. Not a state: attitude process noise proportional to the rotation rate, sigma^2 * theta_c * |omega|
+    # per body axis, i.e. over a turn of theta_c (a street corner) the variance of a constant scale error
+    # (nav/filter/config.py). Without it the smoother carried the heading across turns too confidently.
+    gyro_scale_factor_sigma_percent: 0.2
+    gyro_scale_factor_correlation_deg: 90.0
     # receiver clock (single-receiver mode), TCXO: white frequency h0 and random-walk frequency h-2
     clock_h0_s: 2.0e-19
     clock_h_minus2_per_s: 2.0e-20

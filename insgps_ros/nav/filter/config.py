@@ -10,6 +10,14 @@ Where each default comes from:
   stationary sigma of first-order Gauss-Markov processes. The thesis models them as random walks
   (§5.3.1); a Gauss-Markov process with a correlation time of many minutes behaves like one over
   a run and keeps the variance bounded. The correlation time is a tuning value (NEES).
+- Gyro scale factor left after calibration (the calibration's scale factors hold at one
+  temperature; Table 2.2: temperature coefficient < 0.03 %/°C, read as 2 sigma, over the ~15 °C
+  warm-up of fig. 2.6: 0.2 %), a random constant over a turn that the 15 states do not estimate.
+  Its heading error is the scale error times the angle turned, s * dtheta; without a state it is
+  process noise on the attitude proportional to the rotation rate, a random walk in the angle
+  turned: PSD sigma_s^2 * theta_c * |omega_i| per body axis i (rad^2/s), so that over a rotation of
+  theta_c (a street corner, 90 deg) the variance added equals the constant scale error's
+  (sigma_s theta_c)^2 (error_model.noise_psd).
 - Receiver clock (single-receiver mode): a TCXO, white frequency noise h0 = 2e-19 and random-walk
   frequency h-2 = 2e-20 (as config/gnss.yaml gnss_simulation), as range: q = c^2 h.
 - Gates: 3 sigma per measurement type (eq. 5.20).
@@ -43,6 +51,9 @@ class FilterConfig:
     gyro_drift_time_constant_s: float = 600.0  # config/ekf.yaml: driving noise of the bias instability
     accel_bias_sigma_mps2: float = 1e-3 * _G0
     accel_bias_time_constant_s: float = 1800.0
+    # unestimated gyro scale factor: random walk in the angle turned (module docstring)
+    gyro_scale_factor_sigma: float = 2e-3
+    gyro_scale_factor_correlation_rad: float = 90.0 * _D2R
     # receiver clock as range (single-receiver mode): white frequency and random-walk frequency
     clock_bias_psd_m2ps: float = SPEED_OF_LIGHT_MPS**2 * 2e-19 / 2.0
     clock_drift_psd_m2ps3: float = SPEED_OF_LIGHT_MPS**2 * 2.0 * math.pi**2 * 2e-20
@@ -101,6 +112,7 @@ class FilterConfig:
         for name in (
             "gyro_drift_time_constant_s",
             "accel_bias_time_constant_s",
+            "gyro_scale_factor_correlation_rad",
             "max_propagation_interval_s",
             "initial_position_sigma_m",
             "initial_velocity_sigma_mps",
@@ -117,6 +129,10 @@ class FilterConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise NavError(f"filter config: {name} {value!r} must be a positive number")
+        if not (math.isfinite(self.gyro_scale_factor_sigma) and self.gyro_scale_factor_sigma >= 0.0):
+            raise NavError(
+                f"filter config: gyro_scale_factor_sigma {self.gyro_scale_factor_sigma!r} must be >= 0"
+            )
         for name in (
             "gate_dd_pseudorange",
             "gate_dd_range_rate",
@@ -130,6 +146,11 @@ class FilterConfig:
                 raise NavError(f"filter config: {name} {getattr(self, name)!r} must be > 0 (sigmas)")
         if self.gsf_models < 3:
             raise NavError(f"filter config: gsf_models {self.gsf_models} must be >= 3")
+
+    @property
+    def gyro_scale_psd_rad(self) -> float:
+        """sigma_s^2 theta_c (rad): attitude noise PSD per rad/s of rotation rate (module docstring)."""
+        return self.gyro_scale_factor_sigma**2 * self.gyro_scale_factor_correlation_rad
 
     def gate(self, kind: str) -> float:
         """The eq. 5.20 gate (sigmas) of a measurement type."""

@@ -207,7 +207,7 @@ class InsEngine:
         pos_start = np.vstack([st.pos_e[None], pos[:-1]])
         q_start = np.vstack([st.q_e_b[None], q[:-1]])
         prop = error_model_fast.propagate if self._use_fast else error_model.propagate
-        self.phi, self.q = prop(pos_start, q_start, f, dt_s, self.config, self.phi, self.q)
+        self.phi, self.q = prop(pos_start, q_start, omega, f, dt_s, self.config, self.phi, self.q)
         self.state = StrapdownState(t_ns, pos[-1], vel[-1], q[-1], omega[-1], f[-1])
         self.last_omega_ib_b = omega[-1]
         span = (t_ns - t0) / NS_PER_S

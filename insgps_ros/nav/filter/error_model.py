@@ -26,9 +26,12 @@ psi' = C_hat d_b - omega_ie x psi. The tests hold this model against the nonline
 
 Process noise: w_a, w_g white with the densities of :class:`FilterConfig` (the 64 Hz rates'
 random walks); the Gauss-Markov drivers have the PSD 2 sigma^2 / tau that keeps the stationary
-sigma; the clock drivers are the receiver oscillator's. Unmodelled sensor errors (scale factors,
-misalignments left after calibration) are covered by the process noise as the thesis does
-(§5.3.1), through the tuned densities.
+sigma; the clock drivers are the receiver oscillator's. Unmodelled sensor errors are covered by
+the process noise as the thesis does (§5.3.1): the gyro scale factor left after calibration
+adds sigma_s^2 theta_c |omega_i| to the gyro PSD of body axis i (a random walk in the angle
+turned, :class:`FilterConfig`), so w_g has the body-frame PSD diag(q_g + sigma_s^2 theta_c |omega|)
+and psi the PSD C diag(...) C^T: a turn widens the heading sigma by the scale error times the
+angle turned, which the smoother must not carry across it.
 
 Discretization between two GPS epochs runs over the mechanization steps (64 Hz and the partial
 steps at the epoch times): per step Phi_k = I + F dt + (F dt)^2 / 2 and, trapezoidal,
@@ -80,12 +83,18 @@ def dynamics_matrix(
     return f
 
 
-def noise_psd(dcm_e_b: FloatArray, config: FilterConfig) -> FloatArray:
-    """G Qc G^T (17 x 17): the continuous process noise spectral density in the error state."""
+def noise_psd(dcm_e_b: FloatArray, omega_ib_b: FloatArray, config: FilterConfig) -> FloatArray:
+    """G Qc G^T (17 x 17): the continuous process noise spectral density in the error state.
+
+    ``omega_ib_b`` (rad/s): the step's rotation rate, for the gyro scale-factor part.
+    """
     c = np.asarray(dcm_e_b, dtype=np.float64)
     q = np.zeros((ix.N_STATES, ix.N_STATES))
     q[ix.VEL, ix.VEL] = config.accel_noise_mps2_per_rthz**2 * (c @ c.T)
-    q[ix.ATT, ix.ATT] = config.gyro_noise_radps_per_rthz**2 * (c @ c.T)
+    gyro_psd_b = config.gyro_noise_radps_per_rthz**2 + config.gyro_scale_psd_rad * np.abs(
+        np.asarray(omega_ib_b, dtype=np.float64)
+    )
+    q[ix.ATT, ix.ATT] = (c * gyro_psd_b) @ c.T
     q[ix.GYRO, ix.GYRO] = np.eye(3) * (
         2.0 * config.gyro_drift_sigma_radps**2 / config.gyro_drift_time_constant_s
     )
@@ -98,18 +107,24 @@ def noise_psd(dcm_e_b: FloatArray, config: FilterConfig) -> FloatArray:
 
 
 def step_matrices(
-    pos_e: FloatArray, q_e_b: FloatArray, f_b: FloatArray, dt_s: float, config: FilterConfig
+    pos_e: FloatArray,
+    q_e_b: FloatArray,
+    omega_ib_b: FloatArray,
+    f_b: FloatArray,
+    dt_s: float,
+    config: FilterConfig,
 ) -> tuple[FloatArray, FloatArray]:
     """(Phi_k, Qc) of one mechanization step starting at the nominal (pos_e, q_e_b)."""
     c = quat_to_dcm(q_e_b)
     fdt = dynamics_matrix(pos_e, c, f_b, config) * dt_s
     phi: FloatArray = np.eye(ix.N_STATES) + fdt + 0.5 * fdt @ fdt
-    return phi, noise_psd(c, config)
+    return phi, noise_psd(c, omega_ib_b, config)
 
 
 def propagate(
     pos_start: FloatArray,
     q_start: FloatArray,
+    omega_ib_b: FloatArray,
     f_b: FloatArray,
     dt_s: FloatArray,
     config: FilterConfig,
@@ -124,7 +139,7 @@ def propagate(
     q_acc = np.zeros((ix.N_STATES, ix.N_STATES)) if q is None else np.array(q, dtype=np.float64)
     for k in range(len(dt_s)):
         dt = float(dt_s[k])
-        phi_k, qc = step_matrices(pos_start[k], q_start[k], f_b[k], dt, config)
+        phi_k, qc = step_matrices(pos_start[k], q_start[k], omega_ib_b[k], f_b[k], dt, config)
         half = 0.5 * dt * qc
         q_acc = phi_k @ (q_acc + half) @ phi_k.T + half
         phi_acc = phi_k @ phi_acc

@@ -100,12 +100,14 @@ def _fill_f(
 def _run(
     pos_start: FloatArray,
     q_start: FloatArray,
+    omega_b: FloatArray,
     f_b: FloatArray,
     dt_s: FloatArray,
     inv_tau_g: float,
     inv_tau_a: float,
     q_acc_psd: float,
     q_gyro_psd: float,
+    q_gyro_scale: float,
     q_drift: float,
     q_bias: float,
     q_clk: float,
@@ -128,12 +130,16 @@ def _run(
                 for m in range(N):
                     s += f[i, m] * f[m, j]
                 a[i, j] = f[i, j] * dt + 0.5 * s * dt * dt
-        # Qc: C C^T is the identity for a rotation, kept as computed for the same arithmetic
+        # Qc: C C^T is the identity for a rotation, kept as computed for the same arithmetic;
+        # the gyro PSD per body axis grows with its rotation rate (scale factor), C diag(g) C^T
+        g0 = q_gyro_psd + q_gyro_scale * abs(omega_b[k, 0])
+        g1 = q_gyro_psd + q_gyro_scale * abs(omega_b[k, 1])
+        g2 = q_gyro_psd + q_gyro_scale * abs(omega_b[k, 2])
         for i in range(3):
             for j in range(3):
                 cc = c[i, 0] * c[j, 0] + c[i, 1] * c[j, 1] + c[i, 2] * c[j, 2]
                 qc[3 + i, 3 + j] = q_acc_psd * cc
-                qc[6 + i, 6 + j] = q_gyro_psd * cc
+                qc[6 + i, 6 + j] = c[i, 0] * c[j, 0] * g0 + c[i, 1] * c[j, 1] * g1 + c[i, 2] * c[j, 2] * g2
             qc[9 + i, 9 + i] = q_drift
             qc[12 + i, 12 + i] = q_bias
         qc[15, 15] = q_clk
@@ -169,6 +175,7 @@ def _run(
 def propagate(
     pos_start: FloatArray,
     q_start: FloatArray,
+    omega_ib_b: FloatArray,
     f_b: FloatArray,
     dt_s: FloatArray,
     config: FilterConfig,
@@ -183,12 +190,14 @@ def propagate(
     _run(
         np.ascontiguousarray(pos_start, dtype=np.float64),
         np.ascontiguousarray(q_start, dtype=np.float64),
+        np.ascontiguousarray(omega_ib_b, dtype=np.float64),
         np.ascontiguousarray(f_b, dtype=np.float64),
         np.ascontiguousarray(dt_s, dtype=np.float64),
         1.0 / config.gyro_drift_time_constant_s,
         1.0 / config.accel_bias_time_constant_s,
         config.accel_noise_mps2_per_rthz**2,
         config.gyro_noise_radps_per_rthz**2,
+        config.gyro_scale_psd_rad,
         2.0 * config.gyro_drift_sigma_radps**2 / config.gyro_drift_time_constant_s,
         2.0 * config.accel_bias_sigma_mps2**2 / config.accel_bias_time_constant_s,
         config.clock_bias_psd_m2ps,

@@ -71,7 +71,7 @@ def test_linear_model_matches_nonlinear_strapdown(
     )
     pos_start = np.vstack([start.pos_e[None], true_hist.pos_e[:-1]])
     q_start = np.vstack([start.q_e_b[None], true_hist.q_e_b[:-1]])
-    phi, _ = error_model_fast.propagate(pos_start, q_start, f[:n], np.full(n, DT_NS / 1e9), cfg)
+    phi, _ = error_model_fast.propagate(pos_start, q_start, omega[:n], f[:n], np.full(n, DT_NS / 1e9), cfg)
     predicted = phi @ dx0
     actual = _error(pert_hist, true_hist, n - 1)
     # The linear model omits products of errors (e.g. psi x (psi x f) t^2 / 2, psi x d t / 2): a few
@@ -92,7 +92,7 @@ def test_each_error_alone_has_the_right_sign(drive: tuple[tr.TruthSamples, np.nd
     _, true_hist = sd.integrate(start, omega[:n], f[:n], DT_NS)
     pos_start = np.vstack([start.pos_e[None], true_hist.pos_e[:-1]])
     q_start = np.vstack([start.q_e_b[None], true_hist.q_e_b[:-1]])
-    phi, _ = error_model_fast.propagate(pos_start, q_start, f[:n], np.full(n, DT_NS / 1e9), cfg)
+    phi, _ = error_model_fast.propagate(pos_start, q_start, omega[:n], f[:n], np.full(n, DT_NS / 1e9), cfg)
     sizes = [(ix.ATT, np.radians(0.2)), (ix.GYRO, np.radians(50.0) / 3600.0), (ix.ACCEL, 5e-3 * 9.8)]
     for block, size in sizes:
         for axis in range(3):
@@ -110,13 +110,13 @@ def test_each_error_alone_has_the_right_sign(drive: tuple[tr.TruthSamples, np.nd
 
 
 def test_fast_propagation_equals_reference(drive: tuple[tr.TruthSamples, np.ndarray, np.ndarray]) -> None:
-    truth, _, f = drive
+    truth, omega, f = drive
     cfg = FilterConfig()
     n = 200
     dt = np.full(n, DT_NS / 1e9)
     dt[0] = 0.004  # a partial step, as at a GPS epoch
-    p1, q1 = error_model.propagate(truth.pos_e[:n], truth.q_e_b[:n], f[:n], dt, cfg)
-    p2, q2 = error_model_fast.propagate(truth.pos_e[:n], truth.q_e_b[:n], f[:n], dt, cfg)
+    p1, q1 = error_model.propagate(truth.pos_e[:n], truth.q_e_b[:n], omega[:n], f[:n], dt, cfg)
+    p2, q2 = error_model_fast.propagate(truth.pos_e[:n], truth.q_e_b[:n], omega[:n], f[:n], dt, cfg)
     np.testing.assert_allclose(p2, p1, rtol=1e-12, atol=1e-15)
     scale = np.sqrt(np.outer(np.diag(q1), np.diag(q1)))  # correlations agree to 1e-10
     np.testing.assert_allclose(q2 / scale, q1 / scale, atol=1e-10)
@@ -143,3 +143,37 @@ def test_gravity_gradient_is_the_derivative_of_normal_gravity() -> None:
         num[:, j] = (earth.normal_gravity_e(pos + d) - earth.normal_gravity_e(pos - d)) / 100.0
     # J2 and the normal-gravity model differ from a point mass by < 0.5 % of the gradient
     np.testing.assert_allclose(g, num, atol=0.01 * np.abs(num).max())
+
+
+def test_a_turn_adds_the_variance_of_the_unestimated_scale_factor() -> None:
+    """Gyro scale factor as noise proportional to the rotation rate (config.py): a 90 deg turn
+    (= the correlation angle) adds (sigma_s * 90 deg)^2 to the heading variance, the same turn
+    without the term adds only the white noise's, and the compiled path equals the reference."""
+    from insgps_ros.nav import earth
+
+    lat, lon = np.radians(51.08), np.radians(-114.13)
+    pos = earth.geodetic_to_ecef(lat, lon, 1100.0)
+    dcm_e_l = earth.dcm_e_l(lat, lon)
+    n, dt = 640, 1.0 / 64.0  # 10 s turning at 9 deg/s about the body z axis (= up, level)
+    rate = np.radians(90.0) / (n * dt)
+    yaw = rate * dt * np.arange(n)
+    q = np.array([att.dcm_to_quat(dcm_e_l @ att.dcm_l_b_from_euler(0.0, 0.0, y)) for y in yaw])
+    omega = np.tile([0.0, 0.0, rate], (n, 1))
+    f = np.tile([0.0, 0.0, 9.81], (n, 1))
+    up = dcm_e_l[:, 2]
+    base = dataclasses.replace(FilterConfig(), gyro_drift_sigma_radps=0.0, gyro_scale_factor_sigma=2e-3,
+                               gyro_scale_factor_correlation_rad=np.radians(90.0))
+    added = {}
+    for sigma in (0.0, 2e-3):
+        cfg = dataclasses.replace(base, gyro_scale_factor_sigma=sigma)
+        _, q_fast = error_model_fast.propagate(np.tile(pos, (n, 1)), q, omega, f, np.full(n, dt), cfg)
+        _, q_ref = error_model.propagate(np.tile(pos, (n, 1)), q, omega, f, np.full(n, dt), cfg)
+        np.testing.assert_allclose(q_fast[ix.ATT, ix.ATT], q_ref[ix.ATT, ix.ATT], rtol=1e-10, atol=1e-20)
+        added[sigma] = float(up @ q_fast[ix.ATT, ix.ATT] @ up)
+    white = base.gyro_noise_radps_per_rthz**2 * n * dt
+    assert added[0.0] == pytest.approx(white, rel=5e-3)
+    assert added[2e-3] - added[0.0] == pytest.approx((2e-3 * np.radians(90.0)) ** 2, rel=5e-3)
+    # standing still: nothing from the scale factor
+    _, q_still = error_model_fast.propagate(np.tile(pos, (n, 1)), q[:1].repeat(n, 0), np.zeros((n, 3)), f,
+                                            np.full(n, dt), base)
+    assert float(up @ q_still[ix.ATT, ix.ATT] @ up) == pytest.approx(white, rel=5e-3)
