@@ -24,6 +24,7 @@ measurement type, the last epoch's normalized innovation squared.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,14 @@ from insgps_ros.nav.live.outputs import nav_output
 from insgps_ros.nav.live.rows import RowBuilder
 from insgps_ros.nav.strapdown import StrapdownState
 from insgps_ros.nodes import convert, qos, topics
-from insgps_ros.nodes.skeleton import Diagnostics, NodeContext, run_node, take_waiting
+from insgps_ros.nodes.skeleton import (
+    DedicatedReader,
+    Diagnostics,
+    NodeContext,
+    ReaderTopic,
+    run_node,
+    take_waiting,
+)
 from insgps_ros.params import ekf as spec
 from insgps_ros.params.files import config_path
 from insgps_ros.params.gnss import load_gnss_settings
@@ -138,19 +146,41 @@ class EkfApp:
         node = ctx.node
         self.pub_corr = node.create_publisher(FilterCorrection, topics.CORRECTION, qos.EPOCH_OUTPUTS)
         self.pub_fix = node.create_publisher(NavSatFix, topics.FIX, qos.EPOCH_OUTPUTS)
-        node.create_subscription(RawImuBlock, topics.RAW_IMU, self._on_block, qos.RAW)
-        self.input_subs = [
-            node.create_subscription(ObservationEpoch, topics.REMOTE_OBS, self._on_remote, qos.INPUTS),
-            node.create_subscription(ObservationEpoch, topics.MASTER_OBS, self._on_master, qos.INPUTS),
-            node.create_subscription(GpsEphemeris, topics.EPHEMERIS, self._on_eph, qos.LATCHED_INPUTS),
-            node.create_subscription(KeplerEphemeris, topics.KEPLER_EPHEMERIS, self._on_kepler_eph,
-                                     qos.LATCHED_INPUTS),
-            node.create_subscription(GlonassEphemeris, topics.GLONASS_EPHEMERIS, self._on_glonass_eph,
-                                     qos.LATCHED_INPUTS),
-            node.create_subscription(DualAntennaHeading, topics.HEADING, self._on_heading, qos.INPUTS),
-        ]
-        self.ins_sub = node.create_subscription(InsState, topics.INS_STATE, self._on_ins, qos.SENSOR)
-        self.diagnostics = Diagnostics(ctx, self._report)
+        self.ins_sub = node.create_subscription(InsState, topics.INS_STATE, self._on_ins_locked, qos.SENSOR)
+        self.diagnostics = Diagnostics(ctx, self._report_locked)
+        # the raw blocks and the GNSS inputs in one thread of their own, one wait set
+        # (skeleton.DedicatedReader: the executor's ~0.4 ms of CPU per 64 Hz block saved); the InsState
+        # of a restart and the diagnostics in the executor's thread, all under one lock. In the reader,
+        # the GNSS messages of a wake-up are taken before its blocks, and each block takes those that
+        # arrived since (_take_waiting_inputs): the order in which the filter sees them is the
+        # executor's of before or closer to their arrival.
+        self.lock = threading.Lock()
+        with self.lock:  # no callback before the reader's subscriptions are known here
+            self.reader = DedicatedReader(
+                ctx,
+                "reader",
+                [
+                    ReaderTopic(ObservationEpoch, topics.REMOTE_OBS, qos.INPUTS, self._on_remote),
+                    ReaderTopic(ObservationEpoch, topics.MASTER_OBS, qos.INPUTS, self._on_master),
+                    ReaderTopic(GpsEphemeris, topics.EPHEMERIS, qos.LATCHED_INPUTS, self._on_eph),
+                    ReaderTopic(KeplerEphemeris, topics.KEPLER_EPHEMERIS, qos.LATCHED_INPUTS,
+                                self._on_kepler_eph),
+                    ReaderTopic(GlonassEphemeris, topics.GLONASS_EPHEMERIS, qos.LATCHED_INPUTS,
+                                self._on_glonass_eph),
+                    ReaderTopic(DualAntennaHeading, topics.HEADING, qos.INPUTS, self._on_heading),
+                    ReaderTopic(RawImuBlock, topics.RAW_IMU, qos.RAW, self._on_block),
+                ],
+                self.lock,
+            )
+            self.input_subs = self.reader.subscriptions[:-1]
+
+    def _on_ins_locked(self, msg: Any) -> None:
+        with self.lock:
+            self._on_ins(msg)
+
+    def _report_locked(self) -> tuple[int, str, dict[str, Any]]:
+        with self.lock:
+            return self._report()
 
     # ----------------------------------------------------------------- inputs
     def _take_waiting_inputs(self) -> None:
@@ -319,7 +349,7 @@ class EkfApp:
         return level, f"{r.mode}, {r.num_sats} satellites, sigma {float(np.linalg.norm(sig)):.2f} m", values
 
     def close(self) -> None:
-        pass
+        self.reader.close()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,7 +28,7 @@ from insgps_ros.nav.imu.compensation import ImuCompensator
 from insgps_ros.nav.live.outputs import local_enu, nav_output
 from insgps_ros.nav.live.realtime import RealtimeIns
 from insgps_ros.nodes import convert, qos, topics
-from insgps_ros.nodes.skeleton import DedicatedSubscription, Diagnostics, NodeContext, run_node
+from insgps_ros.nodes.skeleton import DedicatedReader, Diagnostics, NodeContext, ReaderTopic, run_node
 from insgps_ros.params import ekf as ekf_params
 from insgps_ros.params import mechanization as spec
 from insgps_ros.params.imu_sampler import load_channels
@@ -73,15 +73,17 @@ class MechanizationApp:
         self.msg_state, self.msg_imu, self.msg_odom = InsState(), Imu(), Odometry()
         self._leap_second: int | None = None
         self._leap_value = 0
-        # the 64 Hz blocks in a thread of their own (skeleton.DedicatedSubscription: ~0.4 ms of
+        # the 64 Hz blocks in a thread of their own (skeleton.DedicatedReader: ~0.4 ms of
         # executor CPU less per block); the corrections and the diagnostics in the executor's thread,
         # all three under one lock
         self.lock = threading.Lock()
         node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction_locked,
                                  qos.EPOCH_OUTPUTS)
         self.diagnostics = Diagnostics(ctx, self._report_locked)
-        self.block_reader = DedicatedSubscription(ctx, "raw_imu_reader", RawImuBlock, topics.RAW_IMU, qos.RAW,
-                                                  self._on_block, self.lock)
+        self.block_reader = DedicatedReader(
+            ctx, "raw_imu_reader", [ReaderTopic(RawImuBlock, topics.RAW_IMU, qos.RAW, self._on_block)],
+            self.lock,
+        )
 
     def _on_block(self, msg: Any) -> None:
         if abs(msg.sample_rate_hz - self.rate_hz) > 1e-9:

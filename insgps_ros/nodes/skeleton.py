@@ -32,7 +32,7 @@ import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from insgps_ros.io.errors import DataError
 from insgps_ros.params.spec import ConfigError, Params, ParamSpec, declare_node
@@ -127,7 +127,7 @@ def run_node(
         except Exception:  # a bug: log it whole and let the launcher restart
             node.get_logger().error(f"crashed:\n{traceback.format_exc()}")
             status = EXIT_CRASH
-        if ctx.crashed:  # a DedicatedSubscription's callback raised (logged there)
+        if ctx.crashed:  # a DedicatedReader's callback raised (logged there)
             status = EXIT_CRASH
     finally:
         if app is not None:
@@ -202,32 +202,45 @@ def publish(publisher: Any, msg: Any) -> bool:
         raise
 
 
-class DedicatedSubscription:
-    """One high-rate subscription served by its own thread, outside the executor.
+class ReaderTopic(NamedTuple):
+    """One subscription of a :class:`DedicatedReader`."""
+
+    msg_type: Any
+    topic: str
+    qos_profile: Any
+    callback: Callable[[Any], None]
+
+
+class DedicatedReader:
+    """High-rate subscriptions served by a thread of their own, outside the executor.
 
     rclpy's SingleThreadedExecutor rebuilds its wait set over every entity of the node (each
     subscription, timer, parameter service, QoS event handler) for each message: measured on this
     2-core machine at load ~10, a 64 Hz subscriber spends ~720 us of CPU per message in it
     (4.6 % of a core) against ~330 us (2.1 %) with a wait set holding only its subscription. The
-    subscription lives on a second, unspun node of the same context (``<name>_<suffix>``: no
-    parameter services, no rosout), so the executor does not wait on it too. ``callback`` runs in
-    the thread under ``lock``, which the app's other callbacks (the executor's thread) take as well;
-    the thread exists before ``_settle_process``, so it gets the node's realtime priority. An
-    exception in the callback ends the node like one in the executor: logged with its traceback,
-    exit status 1 (:func:`run_node`), so the launcher restarts it.
+    subscriptions live on a second, unspun node of the same context (``<name>_<suffix>``: no
+    parameter services, no rosout), so the executor does not wait on them too; one wait set holds
+    them all. After each wake-up the thread takes every message already queued, subscription by
+    subscription in the order of ``topics``, and runs its callback under ``lock``, which the app's
+    other callbacks (the executor's thread) take as well: all callbacks of the reader run in one
+    thread, in that order. The thread exists before ``_settle_process``, so it gets the node's
+    realtime priority. An exception in a callback ends the node like one in the executor: logged
+    with its traceback, exit status 1 (:func:`run_node`), so the launcher restarts it.
     """
 
-    def __init__(self, ctx: NodeContext, suffix: str, msg_type: Any, topic: str, qos_profile: Any,
-                 callback: Callable[[Any], None], lock: threading.Lock) -> None:
+    def __init__(self, ctx: NodeContext, suffix: str, topics: Sequence[ReaderTopic],
+                 lock: threading.Lock) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from rclpy.node import Node
 
         self._ctx = ctx
-        self._callback = callback
         self._lock = lock
         self._node: Any = Node(f"{ctx.name}_{suffix}", context=ctx.node.context,
                                start_parameter_services=False, enable_rosout=False)
-        self._sub = self._node.create_subscription(msg_type, topic, callback, qos_profile)
+        # the rclpy Subscription of each topic, in the order given (take_waiting works on them)
+        self.subscriptions: list[Any] = [
+            self._node.create_subscription(t.msg_type, t.topic, t.callback, t.qos_profile) for t in topics
+        ]
         with ctx.node.context.handle:
             self._wake = _rclpy.GuardCondition(ctx.node.context.handle)
         self._stop = threading.Event()
@@ -235,30 +248,41 @@ class DedicatedSubscription:
         self._thread.start()
 
     def _run(self) -> None:
+        from contextlib import ExitStack
+
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-        context, sub = self._ctx.node.context, self._sub
+        context, subs = self._ctx.node.context, self.subscriptions
+        current = subs[0]
         try:
-            with context.handle, sub.handle, self._wake:
-                wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
+            with ExitStack() as handles:
+                handles.enter_context(context.handle)
+                for sub in subs:
+                    handles.enter_context(sub.handle)
+                handles.enter_context(self._wake)
+                wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, context.handle)
                 while not self._stop.is_set():
                     wait_set.clear_entities()
-                    wait_set.add_subscription(sub.handle)
+                    for sub in subs:
+                        wait_set.add_subscription(sub.handle)
                     wait_set.add_guard_condition(self._wake)
                     wait_set.wait(-1)
-                    if sub.handle.pointer not in wait_set.get_ready_entities("subscription"):
-                        continue
-                    while not self._stop.is_set():  # every message already here
-                        got = sub.handle.take_message(sub.msg_type, sub.raw)
-                        if got is None:
-                            break
-                        with self._lock:
-                            self._callback(got[0])
+                    ready = wait_set.get_ready_entities("subscription")
+                    for sub in subs:
+                        if sub.handle.pointer not in ready:
+                            continue
+                        current = sub
+                        while not self._stop.is_set():  # every message already here
+                            got = sub.handle.take_message(sub.msg_type, sub.raw)
+                            if got is None:
+                                break
+                            with self._lock:
+                                sub.callback(got[0])
         except Exception:
             if self._stop.is_set() or not context.ok():
                 return  # the node is stopping (SIGINT/SIGTERM shut the context down)
             self._ctx.crashed.append(traceback.format_exc())
-            self._ctx.log.error(f"crashed in the {self._sub.topic_name} reader:\n{self._ctx.crashed[-1]}")
+            self._ctx.log.error(f"crashed in the {current.topic_name} reader:\n{self._ctx.crashed[-1]}")
             context.try_shutdown()  # ends the executor's spin: exit status 1
 
     def close(self) -> None:
