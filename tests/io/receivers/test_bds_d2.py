@@ -124,7 +124,7 @@ def geo_sets() -> list[GpsEphemeris]:
         pytest.skip(f"{NAV} is absent")
     sets = [e for e in read_nav_file(NAV).all_ephemerides
             if e.system is GnssSystem.BEIDOU and isinstance(e, GpsEphemeris) and e.beidou_geo]
-    assert len({e.prn for e in sets}) >= 4
+    assert len({e.prn for e in sets}) >= 8      # C01-C05, C59, C60, C62
     return sets
 
 
@@ -149,8 +149,9 @@ def test_d2_pages_from_real_geo_sets_decode_to_the_same_orbit(geo_sets: list[Gps
         for dt_s in (0, 1800, 3600):
             t = eph.toe_gps_ns + dt_s * 10**9
             a, b = satellite_state(got, t), satellite_state(eph, t)
-            assert float(((a.pos_e - b.pos_e) ** 2).sum()) ** 0.5 < 0.05, (eph.prn, dt_s)
-            assert abs(a.clock_bias_s - b.clock_bias_s) < 1e-10
+            # the RINEX values are the broadcast ones printed to 12 digits: 0.04 mm measured
+            assert float(((a.pos_e - b.pos_e) ** 2).sum()) ** 0.5 < 1e-3, (eph.prn, dt_s)
+            assert abs(a.clock_bias_s - b.clock_bias_s) < 1e-13
 
 
 def test_d2_page_sets_that_do_not_belong_together_give_nothing(geo_sets: list[GpsEphemeris]) -> None:
