@@ -261,8 +261,11 @@ def run() -> dict[str, Any]:
                                          base, rover, tag))
     raw = load_gnss_settings(overrides={"carrier_smoothing": False}).for_receiver(kind)
     figures.update(_solution_figures(raw, store, iono, base, rover, "unsmoothed_"))
-    b1i = load_gnss_settings(overrides={"signal_beidou": "2I"}).for_receiver(kind)   # before B3I first
+    # BeiDou B1I in SPP and DD (before the preference lists) / B3I first in SPP as well
+    b1i = load_gnss_settings(overrides={"signal_beidou": "2I", "dd_signal_beidou": "2I"}).for_receiver(kind)
     figures.update(_solution_figures(b1i, store, iono, base, rover, "b1i_"))
+    b3i = load_gnss_settings(overrides={"signal_beidou": "6I,2I"}).for_receiver(kind)
+    figures.update(_solution_figures(b3i, store, iono, base, rover, "b3i_spp_"))
 
     with tempfile.TemporaryDirectory() as tmp:
         common = ["gnss", "--remote", str(DATA / "rover.obs"), "--nav", str(DATA / "base.nav")]

@@ -14,16 +14,24 @@ gnss:
     # R GLONASS; comma-separated), each with its signal (RINEX 3 code without the type letter): one receiver
     # clock per system in SPP, one reference satellite per system in the double differences
     # Galileo, BeiDou and GLONASS take a preference list: per system and epoch the first signal the
-    # receiver (both receivers in DGPS) tracks on some satellite, never a mix within a system.
-    # BeiDou B3I first: 10.23 Mchip/s against B1I's 2.046, so about a fifth of the code noise and
-    # long-delay multipath, and the broadcast clock refers to B3I (no group delay to apply). On the
-    # static pair (Septentrio) the DD code residuals per satellite scatter 0.06-0.3 m on B3I against
-    # 0.2-0.7 m on B1I; receivers without B3I (u-blox F9P) fall back to B1I.
+    # receiver (both receivers in the double differences) tracks on some satellite, never a mix
+    # within a system. signal_* are SPP's, dd_signal_* those of DGPS and the filter's double
+    # differences; GPS uses `signal` in both. BeiDou:
+    # - SPP: B1I first. What Klobuchar leaves of the ionosphere grows as 1/f^2: 1.54 x on B3I
+    #   (1268.52 MHz) against 1.03 x on B1I; on the static pair SPP with B3I first was 3.8 m 3-D
+    #   against 3.4 m. Receivers without B1I (the walk's u-blox) fall back to B3I.
+    # - DD: B3I first. The ionosphere cancels over short baselines, and B3I's code (10.23 Mchip/s
+    #   against 2.046) has about a fifth of B1I's noise and long-delay multipath and no group delay
+    #   to apply; on the static pair (Septentrio) the DD code residuals per satellite scatter
+    #   0.06-0.3 m on B3I against 0.2-0.7 m on B1I (DGPS east 0.07 m against 0.19 m).
     systems: "G,E,C"
     signal: "1C"                          # GPS L1 C/A
     signal_galileo: "1C"                  # Galileo E1 (I/NAV ephemerides, BGD(E1,E5b)); also 1X, 1B
-    signal_beidou: "6I,2I"                # BeiDou B3I (no group delay), else B1I (TGD1); also 2X
+    signal_beidou: "2I,6I"                # BeiDou B1I (TGD1), else B3I (no group delay); also 2X
     signal_glonass: "1C"                  # GLONASS L1 C/A (FDMA: the carrier of each satellite's channel)
+    dd_signal_galileo: "1C"
+    dd_signal_beidou: "6I,2I"
+    dd_signal_glonass: "1C"
     elevation_mask_deg: 10.0
     # undifferenced sigma(el)^2 = floor^2 + (elevation_term / sin el)^2, per receiver.
     # Double differences: receiver noise and multipath (a-posteriori variance factor ~1 on the

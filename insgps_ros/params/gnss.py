@@ -38,10 +38,14 @@ def _f(
 SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("systems", str, "", "constellations the solvers use: letters G, E, C, R, comma-separated"),
     ParamSpec("signal", str, "", "GPS signal code (RINEX 3 without type letter)", choices=("1C",)),
-    # Galileo, BeiDou, GLONASS: a signal or a preference list ("6I,2I"), checked in _constellations
-    ParamSpec("signal_galileo", str, "", "Galileo signal code(s), most preferred first"),
-    ParamSpec("signal_beidou", str, "", "BeiDou signal code(s), most preferred first"),
-    ParamSpec("signal_glonass", str, "", "GLONASS signal code(s) (FDMA), most preferred first"),
+    # Galileo, BeiDou, GLONASS: a signal or a preference list ("6I,2I"), checked in _constellations;
+    # signal_* for SPP, dd_signal_* for the double differences (GPS: ``signal`` for both)
+    ParamSpec("signal_galileo", str, "", "SPP: Galileo signal code(s), most preferred first"),
+    ParamSpec("signal_beidou", str, "", "SPP: BeiDou signal code(s), most preferred first"),
+    ParamSpec("signal_glonass", str, "", "SPP: GLONASS signal code(s) (FDMA), most preferred first"),
+    ParamSpec("dd_signal_galileo", str, "", "DD: Galileo signal code(s), most preferred first"),
+    ParamSpec("dd_signal_beidou", str, "", "DD: BeiDou signal code(s), most preferred first"),
+    ParamSpec("dd_signal_glonass", str, "", "DD: GLONASS signal code(s) (FDMA), most preferred first"),
     _f("elevation_mask_deg", "deg", "elevation mask", 0.0, 60.0),
     _f("pseudorange_sigma_floor_m", "m", "DD: pseudorange sigma floor per receiver", 0.0, 100.0),
     _f("pseudorange_sigma_elevation_m", "m", "DD: pseudorange sigma / sin(el) term", 0.0, 100.0),
@@ -146,13 +150,15 @@ _SYSTEM_LETTERS = {"G": GnssSystem.GPS, "E": GnssSystem.GALILEO, "C": GnssSystem
                    "R": GnssSystem.GLONASS}
 
 
-def _constellations(p: Params) -> tuple[SystemSignal, ...]:
+def _constellations(p: Params, prefix: str = "") -> tuple[SystemSignal, ...]:
+    """The systems of ``systems`` with their signals: keys ``signal_*`` (SPP, prefix "") or
+    ``dd_signal_*`` (double differences, prefix "dd_"); GPS ``signal`` for both."""
     letters = [x.strip() for x in p.text("systems").split(",") if x.strip()]
     bad = [x for x in letters if x not in _SYSTEM_LETTERS]
     if bad or not letters or len(set(letters)) != len(letters):
         raise p.error("systems", f"value {p.text('systems')!r} not allowed; expected distinct letters of "
                       "G (GPS), E (Galileo), C (BeiDou), R (GLONASS), comma-separated")
-    signal = {x: _signal_preferences(p, key) for x, key in _SIGNAL_KEYS.items()}
+    signal = {x: _signal_preferences(p, key if x == "G" else prefix + key) for x, key in _SIGNAL_KEYS.items()}
     sigma = {"G": p.number("spp_broadcast_sigma_m"), "E": p.number("spp_broadcast_sigma_galileo_m"),
              "C": p.number("spp_broadcast_sigma_beidou_m"), "R": p.number("spp_broadcast_sigma_glonass_m")}
     return tuple(SystemSignal(_SYSTEM_LETTERS[x], signal[x][0], sigma[x], signal[x][1:]) for x in letters)
@@ -162,6 +168,7 @@ _SIGNAL_KEYS = {"G": "signal", "E": "signal_galileo", "C": "signal_beidou", "R":
 # the signals whose ephemeris clock reference and group delay (ephemeris.for_signal) the solvers know
 _SIGNAL_CHOICES = {"signal": ("1C",), "signal_galileo": ("1C", "1X", "1B"),
                    "signal_beidou": ("2I", "2X", "6I"), "signal_glonass": ("1C", "1P")}
+_SIGNAL_CHOICES.update({"dd_" + k: v for k, v in _SIGNAL_CHOICES.items() if k != "signal"})
 
 
 def _signal_preferences(p: Params, key: str) -> tuple[str, ...]:
@@ -225,7 +232,7 @@ def build(p: Params) -> GnssSettings:
         apply_troposphere=p.flag("dd_apply_troposphere"),
         atmosphere=atmosphere,
         signal=p.text("signal"),
-        constellations=constellations,
+        constellations=_constellations(p, "dd_"),
     )
     policy = SelectionPolicy(
         use_unhealthy=p.flag("use_unhealthy"),

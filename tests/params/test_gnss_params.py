@@ -53,13 +53,20 @@ def test_masks_convert_to_radians() -> None:
 
 
 def test_signal_preference_lists() -> None:
-    """signal_beidou "6I,2I" (shipped): B3I first, B1I where the receiver has no B3I; a code the
-    solvers cannot use, or a repeated one, is refused naming the key and value."""
+    """BeiDou as shipped: SPP "2I,6I" (B1I first: less ionosphere), DD "6I,2I" (B3I first: less code
+    noise and multipath); a code the solvers cannot use, or a repeated one, is refused naming the
+    key and value."""
     from insgps_ros.nav.gnss.types import GnssSystem
-    beidou = {s.system: s for s in load_gnss_settings().solver.systems()}[GnssSystem.BEIDOU]
-    assert beidou.preferences == ("6I", "2I")
-    single = load_gnss_settings(overrides={"signal_beidou": "2I"}).dd.systems()
-    assert {s.system: s for s in single}[GnssSystem.BEIDOU].preferences == ("2I",)
-    for bad in ("6I,7I", "2I,2I", "", "6I,"):
-        with pytest.raises(ConfigError, match=rf"signal_beidou.*{bad!r}.*not allowed"):
-            load_gnss_settings(overrides={"signal_beidou": bad})
+    shipped = load_gnss_settings()
+    spp = {s.system: s for s in shipped.solver.systems()}
+    dd = {s.system: s for s in shipped.dd.systems()}
+    assert spp[GnssSystem.BEIDOU].preferences == ("2I", "6I")
+    assert dd[GnssSystem.BEIDOU].preferences == ("6I", "2I")
+    assert spp[GnssSystem.GPS].preferences == dd[GnssSystem.GPS].preferences == ("1C",)
+    single = load_gnss_settings(overrides={"dd_signal_beidou": "2I"})
+    assert {s.system: s for s in single.dd.systems()}[GnssSystem.BEIDOU].preferences == ("2I",)
+    assert {s.system: s for s in single.solver.systems()}[GnssSystem.BEIDOU].preferences == ("2I", "6I")
+    for key in ("signal_beidou", "dd_signal_beidou"):
+        for bad in ("6I,7I", "2I,2I", "", "6I,"):
+            with pytest.raises(ConfigError, match=rf"'{key}'.*{bad!r}.*not allowed"):
+                load_gnss_settings(overrides={key: bad})
