@@ -140,7 +140,7 @@ def test_static_pair_dgps_smoothed_and_tdcp_velocity() -> None:
     err = np.array([helpers.enu(truth, x.pos_e - truth) for x in sols])
     rms = np.sqrt(np.mean(err**2, axis=0))
     # issue 13's acceptance 0.15 / 0.25 / 0.40 m; measured 0.07 / 0.01 / 0.14 m with BeiDou B3I
-    # (shipped "6I,2I"); with B1I 0.19 / 0.10 / 0.15 m (its DD code biases, up to 1.8 m on a GEO)
+    # (dd_signal_beidou "6I,2I"); with B1I 0.19 / 0.10 / 0.15 m (its DD code biases, up to 1.8 m on a GEO)
     assert np.all(rms < [0.10, 0.10, 0.25]), rms
     vel = np.array([helpers.enu(truth, x.vel_e) for x in sols if x.tdcp is not None])
     assert len(vel) == 299
