@@ -197,6 +197,7 @@ class GnssSource:
         self.pairs = pairs
         self.i = 0
         self.cache: dict[int, PreparedEpoch | None] = {}
+        self.keep = True           # False: an epoch's preparation is dropped once the pass moves past it
         self.dd_counts: Counter[str] = Counter()
 
     def peek_tag(self) -> int | None:
@@ -237,10 +238,17 @@ class GnssSource:
         return prepared
 
     def advance(self) -> None:
+        if not self.keep:
+            self.cache.pop(self.i, None)
         self.i += 1
 
     def rewind(self) -> None:
         self.i = 0
+
+    def stop_keeping(self) -> None:
+        """No later pass reads the epochs again: keep only the current one (re-read within the pass)."""
+        self.keep = False
+        self.cache = {k: v for k, v in self.cache.items() if k >= self.i}
 
 
 # -- helpers ---------------------------------------------------------------------------------------
@@ -429,6 +437,10 @@ class ForwardPass:
         if first is None or first == "wait":
             raise NavError("no GNSS epoch with a position fix inside the IMU data")
         start_ns, fix_i = first
+        if src is not None and (self.splice_target is not None or self.aligned_at_start
+                                or not self.opt.second_pass):
+            # the prepared epochs are kept for a second pass only (process()): none follows this one
+            src.stop_keeping()
         while head_i < len(self.headings) and self.headings[head_i].gps_ns < start_ns:
             head_i += 1
         end_ns = self.opt.end_ns if self.opt.end_ns is not None else self.rows.end_ns
