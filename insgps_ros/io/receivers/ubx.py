@@ -72,6 +72,9 @@ UBX_SIGNALS: dict[tuple[int, int], str] = {
     (6, 0): "1C", (6, 2): "2C",
     (7, 0): "5A",
 }
+# RXM-SFRBX sigIds of BeiDou navigation pages decoded: B1I D1 0, B1I D2 1, B3I D1 4, B3I D2 10
+_BDS_NAV_SIGNALS = (0, 1, 4, 10)
+_BDS_D2_SIGNALS = (1, 10)
 RINEX_TO_UBX = {(UBX_SYSTEMS[g], code): (g, s) for (g, s), code in UBX_SIGNALS.items()
                 if (g, s) not in ((3, 1), (3, 3), (3, 10))}
 
@@ -211,8 +214,8 @@ class UbxDecoder:
         gnss_id, sig_id, count = int(msg.gnssId), int(msg.sigId), int(msg.numWords)
         if gnss_id == 2 and sig_id == 1 and count == 8:
             return self._gal_inav(msg)
-        if gnss_id == 3 and sig_id in (0, 4) and count == 10:
-            return self._bds_d1(msg)         # D1 (MEO/IGSO) or D2 (GEO), by the satellite
+        if gnss_id == 3 and sig_id in _BDS_NAV_SIGNALS and count == 10:
+            return self._bds_d1(msg)         # D1 (MEO/IGSO) or D2 (GEO)
         if gnss_id != 0 or sig_id != 0 or count != 10:
             self.skipped["sfrbx_not_gps_lnav"] += 1
             return []
@@ -237,7 +240,8 @@ class UbxDecoder:
         """BeiDou D1 subframe of a MEO/IGSO satellite (:mod:`bds_d1`) or D2 subframe of a GEO
         (C01-C05, C59-C63: :mod:`bds_d2`), B1I or B3I; words and parity are the same."""
         prn = int(msg.svId)
-        geo = prn <= 5 or prn >= 59
+        # the sigId names D2 (B1I D2 1, B3I D2 10); receivers without sigId (M8: 0) by the PRN
+        geo = int(msg.sigId) in _BDS_D2_SIGNALS or prn <= 5 or prn >= 59
         sub, why = bds_d1.subframe_bits(_dwords(msg, 10))
         if sub is None:
             self.skipped[f"sfrbx_beidou_{why.replace(' ', '_')}"] += 1

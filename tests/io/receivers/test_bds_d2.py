@@ -112,8 +112,10 @@ def d2_pages(e: GpsEphemeris, sow1: int) -> list[tuple[int, list[int]]]:
     return out
 
 
-def _sfrbx(prn: int, words: list[int]) -> object:
-    msg = UBXMessage("RXM", "RXM-SFRBX", GET, gnssId=3, svId=prn, sigId=0, numWords=10, version=2,
+def _sfrbx(prn: int, words: list[int], sig_id: int = 1) -> object:
+    """RXM-SFRBX as a u-blox F9/X20 sends a GEO's page: sigId 1 (B1I D2) or 10 (B3I D2); an M8
+    has no sigId (0)."""
+    msg = UBXMessage("RXM", "RXM-SFRBX", GET, gnssId=3, svId=prn, sigId=sig_id, numWords=10, version=2,
                      **{f"dwrd_{i + 1:02d}": w for i, w in enumerate(words)})
     return UBXReader.parse(msg.serialize())
 
@@ -129,12 +131,13 @@ def geo_sets() -> list[GpsEphemeris]:
 
 
 def test_d2_pages_from_real_geo_sets_decode_to_the_same_orbit(geo_sets: list[GpsEphemeris]) -> None:
-    for eph in geo_sets:
+    for k, eph in enumerate(geo_sets):
         decoder = UbxDecoder(receiver_id="t", reference_gps_ns=eph.toe_gps_ns)
         sow1 = int(eph.toe_s) + 30                      # sent after its toe, as a GEO does
         out = []
+        sig_id = (1, 10, 0)[k % 3]                      # B1I D2, B3I D2, M8 without sigId
         for _pnum, words in d2_pages(eph, sow1):
-            out += decoder.decode(_sfrbx(eph.prn, words))
+            out += decoder.decode(_sfrbx(eph.prn, words, sig_id))
         assert len(out) == 1, (eph.prn, out, decoder.skipped)
         got = out[0]
         assert isinstance(got, GpsEphemeris) and got.system is GnssSystem.BEIDOU and got.beidou_geo
