@@ -101,9 +101,11 @@ gnss:
     hatch_window_s: 100.0
     hatch_max_gap_s: 5.0
     hatch_max_divergence_m: 15.0
-    # DGPS velocity from the time-differenced carrier (central difference over the neighbouring
-    # epochs, nav/gnss/tdcp.py) where the carrier is continuous at both receivers; elsewhere the
-    # DD Doppler. Carrier sigma per receiver a + b / sin el (noise + multipath, millimetres); a
+    # DGPS and SPP velocity from the time-differenced carrier (over the neighbouring epochs with
+    # Simpson's rule, nav/gnss/tdcp.py) where the carrier is continuous (at both receivers in
+    # DGPS; in SPP the receiver's own, on at least 6 satellites) and the result agrees with the
+    # epoch's own (DD) Doppler velocity (chi-square at false_alarm_probability); elsewhere the
+    # (DD) Doppler. Carrier sigma per receiver a + b / sin el (noise + multipath, millimetres); a
     # carrier unseen for longer than carrier_max_gap_s counts as a new lock.
     tdcp_velocity: true
     phase_sigma_floor_m: 0.003

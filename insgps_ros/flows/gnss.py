@@ -183,13 +183,12 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         solutions = dgps_solutions(remote_epochs, master_epochs, master_pos, store, settings.solver,
                                    settings.dd, broadcast.iono, stats, settings.tdcp)
     else:
-        solutions = spp_solutions(remote_epochs, store, settings.solver, broadcast.iono, stats)
+        solutions = spp_solutions(remote_epochs, store, settings.solver, broadcast.iono, stats, settings.tdcp)
     rows = gnss_rows(solutions)
     comments.append(f"remote receiver type {settings.profile} (C/N0 weighting), robust estimator "
                     f"{settings.solver.robust}, carrier smoothing "
                     + (f"{settings.hatch.window_s:g} s" if settings.hatch is not None else "off")
-                    + ", velocity " + ("TDCP where continuous, else Doppler"
-                                       if settings.tdcp and mode == "dgps" else "Doppler"))
+                    + ", velocity " + ("TDCP where continuous, else Doppler" if settings.tdcp else "Doppler"))
     if len(rows) == 0:
         if not seen:
             raise DataError(f"{remote}: no GPS observation epoch" + (" in the time window" if select else ""))

@@ -99,7 +99,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _f("hatch_window_s", "s", "Hatch filter time constant", 1.0, 3600.0),
     _f("hatch_max_gap_s", "s", "reset the Hatch filter after a gap longer than this", 0.0, 3600.0),
     _f("hatch_max_divergence_m", "m", "reset when code and carrier prediction differ by more", 0.1, 1e4),
-    ParamSpec("tdcp_velocity", bool, "", "DGPS velocity from the time-differenced carrier where continuous"),
+    ParamSpec("tdcp_velocity", bool, "", "DGPS and SPP velocity from the time-differenced carrier"),
     _f("phase_sigma_floor_m", "m", "carrier phase sigma floor per receiver", 0.0, 1.0),
     _f("phase_sigma_elevation_m", "m", "carrier phase sigma / sin(el) term", 0.0, 1.0),
     _f("carrier_max_gap_s", "s", "a carrier unseen this long is a new lock (TDCP)", 0.0, 3600.0),

@@ -46,8 +46,16 @@ from insgps_ros.nav.gnss.solutions import (
     dgps_position,
     single_point_position,
 )
-from insgps_ros.nav.gnss.tdcp import CarrierEpoch, LockTracker, TdcpConfig, TdcpSolution, central_velocities
+from insgps_ros.nav.gnss.tdcp import (
+    CarrierEpoch,
+    LockTracker,
+    SingleCarrierEpoch,
+    TdcpConfig,
+    TdcpSolution,
+    central_velocities,
+)
 from insgps_ros.nav.gnss.types import FloatArray, ObservationEpoch
+from insgps_ros.nav.gpstime import DEFAULT_LEAP_SECONDS
 
 log = logging.getLogger(__name__)
 
@@ -64,7 +72,7 @@ class EpochSolution:
     spp: SppSolution | None = None
     dgps: DgpsSolution | None = None
     dd_velocity: DdVelocitySolution | None = None
-    carrier: CarrierEpoch | None = None    # DGPS epochs: what TDCP needs
+    carrier: CarrierEpoch | SingleCarrierEpoch | None = None    # what TDCP needs
     tdcp: TdcpSolution | None = None       # the velocity's source when set (else the Doppler)
 
 
@@ -102,17 +110,45 @@ def _from_spp(sol: SppSolution) -> EpochSolution:
 
 
 def spp_solutions(epochs: Iterable[ObservationEpoch], store: EphemerisStore, solver: SolverConfig,
-                  iono: KlobucharCoefficients, stats: PipelineStats | None = None) -> Iterator[EpochSolution]:
+                  iono: KlobucharCoefficients, stats: PipelineStats | None = None,
+                  tdcp: TdcpConfig | None = None) -> Iterator[EpochSolution]:
+    """SPP with the Doppler velocity at every epoch; with ``tdcp`` the velocity of an epoch whose
+    neighbours have a continuous carrier and a Doppler velocity is the receiver's own
+    time-differenced carrier combined with them instead (:mod:`tdcp`, one epoch late)."""
+    solutions = _spp_solutions(epochs, store, solver, iono, stats, None if tdcp is None else tdcp.max_gap_s)
+    if tdcp is None:
+        yield from solutions
+        return
+    items = ((s, s.carrier, s.vel_e, s.vel_cov_e) if s.vel_e is not None else (s, None, None, None)
+             for s in solutions)
+    for sol, velocity in central_velocities(items, tdcp):
+        if velocity is not None:
+            sol.vel_e, sol.vel_cov_e, sol.tdcp = velocity.vel_e, velocity.cov_e, velocity
+            if stats is not None:
+                stats.tdcp_velocities += 1
+        yield sol
+
+
+def _spp_solutions(epochs: Iterable[ObservationEpoch], store: EphemerisStore, solver: SolverConfig,
+                   iono: KlobucharCoefficients, stats: PipelineStats | None,
+                   carrier_max_gap_s: float | None) -> Iterator[EpochSolution]:
     stats = stats if stats is not None else PipelineStats()
+    tracker = None if carrier_max_gap_s is None else LockTracker(carrier_max_gap_s)
+    atmosphere = solver.atmosphere if solver.apply_troposphere else None
     last: FloatArray | None = None
     for epoch in epochs:
         stats.epochs += 1
+        segments = None if tracker is None else tracker.update(epoch)
         sol = _spp(epoch, store, solver, iono, last, stats)
         if sol is None:
             continue
         last = sol.pos_e
         stats.solved["spp"] += 1
-        yield _from_spp(sol)
+        out = _from_spp(sol)
+        if segments is not None:
+            out.carrier = SingleCarrierEpoch(sol, epoch, sol.pos_e, segments, atmosphere,
+                                             solver.tropo_mapping, DEFAULT_LEAP_SECONDS)
+        yield out
 
 
 def dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[ObservationEpoch],

@@ -146,3 +146,36 @@ def test_static_pair_dgps_smoothed_and_tdcp_velocity() -> None:
     assert len(vel) == 299
     # DD Doppler alone 0.005 / 0.006 / 0.014 m/s; RTKLIB 0.007 / 0.010 / 0.019
     assert np.all(np.sqrt(np.mean(vel**2, axis=0)) < [0.003, 0.003, 0.008])
+
+
+def test_static_pair_spp_tdcp_velocity_of_one_receiver() -> None:
+    """SPP mode (one receiver, no master): the receiver's own time-differenced carrier with the
+    satellite clock change and troposphere modelled. Doppler velocity RMS E/N/U 0.004 / 0.004 /
+    0.011 m/s; measured with TDCP 0.0015 / 0.0016 / 0.0043 m/s on 299 of 301 epochs."""
+    from insgps_ros.io.rinex import read_nav_file, read_obs
+    from insgps_ros.nav import earth
+    from insgps_ros.nav.gnss.ephemeris import EphemerisStore
+    from insgps_ros.nav.gnss.pipeline import spp_solutions
+
+    s = helpers.settings().for_receiver("septentrio")
+    assert s.hatch is not None and s.tdcp is not None
+    _, iono = helpers.nav_store()
+    nav = read_nav_file(helpers.STATIC_PAIR / "base.nav")
+    lat, lon, h = (float(v) for v in (helpers.STATIC_PAIR / "rover_position.txt").read_text().split())
+    truth = earth.geodetic_to_ecef(math.radians(lat), math.radians(lon), h)
+    systems = [x.system for x in s.solver.systems()]
+    rms = {}
+    for tdcp in (None, s.tdcp):
+        store = EphemerisStore(s.ephemeris, nav.all_ephemerides)
+        stats = PipelineStats()
+        epochs = HatchSmoother(s.hatch).stream(read_obs(helpers.STATIC_PAIR / "rover.obs", systems=systems))
+        sols = list(spp_solutions(epochs, store, s.solver, iono, stats, tdcp))
+        assert len(sols) == 301
+        vel = np.array([helpers.enu(truth, x.vel_e) for x in sols])
+        rms[tdcp is not None] = np.sqrt(np.mean(vel**2, axis=0))
+        if tdcp is not None:
+            with_tdcp = [x.tdcp is not None for x in sols]
+            assert stats.tdcp_velocities >= 295 and sum(with_tdcp) == stats.tdcp_velocities
+            sig = np.array([np.sqrt(np.diag(helpers.enu_cov(truth, x.vel_cov_e))) for x in sols if x.tdcp])
+            assert np.all((np.abs(vel[with_tdcp]) <= 2 * sig).mean(axis=0) >= 0.95)
+    assert np.all(rms[True] < [0.003, 0.003, 0.008]) and np.all(rms[True] < 0.6 * rms[False]), rms
