@@ -8,37 +8,45 @@ sits within one ulp of a rounding boundary); NaN is written as an empty cell, an
 scaled magnitude exceeds 9e15 is written as an empty cell too (counted by the caller if needed).
 Text columns are inserted from a small table of byte strings by index. The fallback without numba
 is the ``%`` path, tested to give the same text.
+
+Small tables (fewer than ``COMPILED_MIN_ROWS`` rows) take the Python path: importing numba and
+loading the compiled function from its disk cache costs ~0.6-1.4 s of CPU per process (measured
+2026-12-20 in ``insgps gnss`` on static_pair, 301 rows), the Python path ~25 us per row, so numba
+is imported only when a table is large enough to repay it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar, cast
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
 
-Fn = TypeVar("Fn", bound=Callable[..., Any])
-
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    AVAILABLE = False
-else:
-    AVAILABLE = True
-
-
-def _jit(fn: Fn) -> Fn:
-    if not AVAILABLE:
-        return fn
-    return cast(Fn, numba.njit(cache=True)(fn))
-
-
 _LIMIT = 9.0e15
+COMPILED_MIN_ROWS = 20000
+"""Below this many rows the Python path is cheaper than importing numba and loading the cache
+(~0.6-1.4 s of CPU against ~25 us per row)."""
+
+_compiled: Callable[..., int] | None = None
+_numba_missing = False
 
 
-@_jit
+def _compiled_format() -> Callable[..., int] | None:
+    """The numba-compiled :func:`_format` (imported and loaded from the disk cache on first use),
+    or None without numba."""
+    global _compiled, _numba_missing
+    if _compiled is None and not _numba_missing:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is a dependency
+            _numba_missing = True
+        else:
+            _compiled = cast(Callable[..., int], numba.njit(cache=True)(_format))
+    return _compiled
+
+
 def _format(values: npt.NDArray[np.float64], decimals: npt.NDArray[np.int64], text_after: int,
             text_codes: npt.NDArray[np.int64], text_table: npt.NDArray[np.uint8],
             text_len: npt.NDArray[np.int64], out: npt.NDArray[np.uint8]) -> int:
@@ -84,9 +92,11 @@ def _format(values: npt.NDArray[np.float64], decimals: npt.NDArray[np.int64], te
 
 
 def format_table(values: npt.NDArray[np.float64], decimals: Sequence[int], text_after: int = -1,
-                 texts: Sequence[str] = (), text_codes: npt.NDArray[np.int64] | None = None) -> bytes:
+                 texts: Sequence[str] = (), text_codes: npt.NDArray[np.int64] | None = None,
+                 compiled: bool | None = None) -> bytes:
     """Rows of ``values`` (n, m) as CSV lines; a text column after column ``text_after`` (-1: none)
-    holding ``texts[text_codes[i]]``."""
+    holding ``texts[text_codes[i]]``. ``compiled``: use the numba path (True), the Python path
+    (False), or choose by size (None: compiled from ``COMPILED_MIN_ROWS`` rows); same text."""
     v = np.ascontiguousarray(values, dtype=np.float64)
     n, m = v.shape
     dec = np.asarray(decimals, dtype=np.int64)
@@ -99,11 +109,13 @@ def format_table(values: npt.NDArray[np.float64], decimals: Sequence[int], text_
     lengths = np.array([len(t) for t in encoded], dtype=np.int64)
     for k, t in enumerate(encoded):
         table[k, :len(t)] = np.frombuffer(t, dtype=np.uint8)
-    if not AVAILABLE:  # pragma: no cover - numba is a dependency
+    use_compiled = n >= COMPILED_MIN_ROWS if compiled is None else compiled
+    fast = _compiled_format() if use_compiled else None
+    if fast is None:
         return _format_python(v, dec, text_after, encoded, codes)
     per_row = int(m * (1 + 20 + 1 + int(dec.max(initial=0))) + width + 2)
     out = np.empty(n * per_row + 1, dtype=np.uint8)
-    used = _format(v, dec, int(text_after), codes, table, lengths, out)
+    used = fast(v, dec, int(text_after), codes, table, lengths, out)
     return out[:used].tobytes()
 
 
