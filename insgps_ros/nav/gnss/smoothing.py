@@ -34,7 +34,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 from insgps_ros.nav.gnss import signals
-from insgps_ros.nav.gnss.types import SPEED_OF_LIGHT_MPS, ObservationEpoch, SignalObservation
+from insgps_ros.nav.gnss.types import SPEED_OF_LIGHT_MPS, GnssSystem, ObservationEpoch, SignalObservation
 from insgps_ros.nav.gpstime import NS_PER_S
 
 
@@ -61,7 +61,7 @@ class HatchSmoother:
     """Hatch filter over a stream of one receiver's epochs (state per satellite and signal)."""
 
     config: HatchConfig
-    tracks: dict[tuple[str, str], _Track] = field(default_factory=dict)
+    tracks: dict[tuple[GnssSystem, int, str], _Track] = field(default_factory=dict)
     resets: Counter[str] = field(default_factory=Counter)
 
     def _reset_reason(self, track: _Track | None, obs: SignalObservation, gps_ns: int,
@@ -81,38 +81,45 @@ class HatchSmoother:
         return None
 
     def smooth(self, epoch: ObservationEpoch) -> ObservationEpoch:
-        """A copy of ``epoch`` with every pseudorange that has a continuous carrier smoothed."""
+        """A copy of ``epoch`` with every pseudorange that has a continuous carrier smoothed (the
+        input epoch and its observations are not changed)."""
         out: list[SignalObservation] = []
-        seen: set[tuple[str, str]] = set()
+        tracks = self.tracks
+        gps_ns = epoch.gps_ns
+        window_s = self.config.window_s
+        isfinite = math.isfinite
         for obs in epoch.observations:
-            key = (obs.sat_id, obs.signal)
-            seen.add(key)
-            freq = signals.observation_frequency_hz(obs)
-            if not (math.isfinite(obs.pseudorange_m) and math.isfinite(obs.carrier_phase_cycles)
-                    and math.isfinite(freq) and obs.half_cycle_resolved):
-                if self.tracks.pop(key, None) is not None:
+            key = (obs.system, obs.prn, obs.signal)
+            freq = obs.frequency_hz
+            if not (isfinite(freq) and freq > 0):
+                freq = signals.carrier_frequency_hz(obs.system, obs.signal)
+            if not (isfinite(obs.pseudorange_m) and isfinite(obs.carrier_phase_cycles)
+                    and isfinite(freq) and obs.half_cycle_resolved):
+                if tracks.pop(key, None) is not None:
                     self.resets["no carrier"] += 1
                 out.append(obs)
                 continue
             phase_m = obs.carrier_phase_cycles * SPEED_OF_LIGHT_MPS / freq
-            track = self.tracks.get(key)
-            reason = self._reset_reason(track, obs, epoch.gps_ns, phase_m)
+            track = tracks.get(key)
+            reason = self._reset_reason(track, obs, gps_ns, phase_m)
             if reason is not None or track is None:
                 self.resets[reason or "start"] += 1
-                self.tracks[key] = _Track(obs.pseudorange_m, phase_m, epoch.gps_ns, obs.lock_time_s, 1)
+                tracks[key] = _Track(obs.pseudorange_m, phase_m, gps_ns, obs.lock_time_s, 1)
                 out.append(obs)
                 continue
-            dt_s = (epoch.gps_ns - track.gps_ns) / NS_PER_S
+            dt_s = (gps_ns - track.gps_ns) / NS_PER_S
             track.epochs += 1
-            a = max(1.0 / track.epochs, dt_s / self.config.window_s)
+            a = max(1.0 / track.epochs, dt_s / window_s)
             predicted = track.smoothed_m + phase_m - track.phase_m
             track.smoothed_m = a * obs.pseudorange_m + (1.0 - a) * predicted
-            track.phase_m, track.gps_ns, track.lock_time_s = phase_m, epoch.gps_ns, obs.lock_time_s
-            out.append(dataclasses.replace(obs, pseudorange_m=track.smoothed_m))
-        for key in [k for k in self.tracks if k not in seen]:
-            if (epoch.gps_ns - self.tracks[key].gps_ns) / NS_PER_S > self.config.max_gap_s:
-                del self.tracks[key]
-                self.resets["gap"] += 1
+            track.phase_m, track.gps_ns, track.lock_time_s = phase_m, gps_ns, obs.lock_time_s
+            out.append(obs.with_pseudorange(track.smoothed_m))
+        # a track seen in this epoch has gps_ns == epoch.gps_ns (gap 0): only the unseen can be stale
+        max_gap_s = self.config.max_gap_s
+        stale = [k for k, t in tracks.items() if (gps_ns - t.gps_ns) / NS_PER_S > max_gap_s]
+        for key in stale:
+            del tracks[key]
+            self.resets["gap"] += 1
         return dataclasses.replace(epoch, observations=out)
 
     def stream(self, epochs: Iterable[ObservationEpoch]) -> Iterator[ObservationEpoch]:

@@ -124,6 +124,14 @@ class SignalObservation:
         """RINEX 3 satellite id, e.g. 'G05'."""
         return f"{self.system.rinex_letter}{self.prn:02d}"
 
+    def with_pseudorange(self, pseudorange_m: float) -> SignalObservation:
+        """A copy with another pseudorange (``dataclasses.replace`` costs ~3 us, this ~1 us: the Hatch
+        smoother makes one per smoothed signal; every field listed, tested against ``replace``)."""
+        return SignalObservation(self.system, self.prn, self.signal, pseudorange_m, self.carrier_phase_cycles,
+                                 self.doppler_hz, self.cn0_dbhz, self.lock_time_s, self.frequency_hz,
+                                 self.cycle_slip, self.half_cycle_resolved, self.pseudorange_sigma_m,
+                                 self.carrier_phase_sigma_cycles, self.doppler_sigma_hz)
+
 
 @dataclass(slots=True)
 class ObservationEpoch:

@@ -179,3 +179,17 @@ def test_static_pair_spp_tdcp_velocity_of_one_receiver() -> None:
             sig = np.array([np.sqrt(np.diag(helpers.enu_cov(truth, x.vel_cov_e))) for x in sols if x.tdcp])
             assert np.all((np.abs(vel[with_tdcp]) <= 2 * sig).mean(axis=0) >= 0.95)
     assert np.all(rms[True] < [0.003, 0.003, 0.008]) and np.all(rms[True] < 0.6 * rms[False]), rms
+
+
+def test_with_pseudorange_copies_every_field_like_replace() -> None:
+    """The smoother's fast copy against dataclasses.replace, every field set away from its default
+    (a field added to SignalObservation and not to the copy fails here)."""
+    from insgps_ros.nav.gnss.types import GnssSystem, SignalObservation
+    values: dict[str, object] = {"system": GnssSystem.GALILEO, "prn": 11, "signal": "5Q", "cycle_slip": True,
+                                 "half_cycle_resolved": False}
+    for k, f in enumerate(dataclasses.fields(SignalObservation)):
+        values.setdefault(f.name, 1000.0 + k)
+    obs = SignalObservation(**values)  # type: ignore[arg-type]
+    copy = obs.with_pseudorange(2.5e7)
+    assert copy == dataclasses.replace(obs, pseudorange_m=2.5e7) and copy is not obs
+    assert obs.pseudorange_m == values["pseudorange_m"]
