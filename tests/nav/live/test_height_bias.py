@@ -17,8 +17,10 @@ tests/nav/live/test_live.py), scored by the run's own error table
   written: below 2 mm against sigmas 0.21-0.45 m; 0.5 m added to the base height the filter gets:
   +0.50 m Up, the third test).
 - The shipped errors: the mean errors of the run are one realization of the code noise and
-  multipath (correlated over minutes through the 30 s multipath and the 100 s Hatch smoothing,
-  the same in every run: fixed seeds and start epoch), inside twice the filter's sigma.
+  multipath (the filter takes DD pseudoranges without carrier smoothing; the multipath is
+  correlated over 30 s; the same in every run: fixed seeds and start epoch), inside twice the
+  filter's sigma. (Averaged over other seeds a smaller negative mean Up remains with the 60-epoch
+  chunks of nodes/sim_receivers.py, not yet explained: README, the daemon's demo figures.)
 """
 
 from __future__ import annotations
