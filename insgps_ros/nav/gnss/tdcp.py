@@ -161,11 +161,18 @@ class TdcpSolution:
 
 
 def _carriers_m(epoch: ObservationEpoch) -> dict[str, tuple[str, float]]:
+    """sat_id -> (signal, carrier phase in m) of the first signal of each satellite with a carrier."""
     out: dict[str, tuple[str, float]] = {}
+    isfinite = math.isfinite
     for obs in epoch.observations:
+        cycles = obs.carrier_phase_cycles
+        if not isfinite(cycles):
+            continue
         freq = signals.observation_frequency_hz(obs)
-        if math.isfinite(obs.carrier_phase_cycles) and math.isfinite(freq):
-            out.setdefault(obs.sat_id, (obs.signal, obs.carrier_phase_cycles * SPEED_OF_LIGHT_MPS / freq))
+        if isfinite(freq):
+            sat = obs.sat_id
+            if sat not in out:
+                out[sat] = (obs.signal, cycles * SPEED_OF_LIGHT_MPS / freq)
     return out
 
 

@@ -88,8 +88,17 @@ class SystemSignal:
 
 
 def sat_key(system: GnssSystem, prn: int) -> str:
-    """The satellite keys of solutions and double differences: RINEX 3 ids, e.g. 'G05', 'E11'."""
-    return f"{system.rinex_letter}{prn:02d}"
+    """The satellite keys of solutions and double differences: RINEX 3 ids, e.g. 'G05', 'E11'
+    (memoized: formatting cost 0.7 us and runs ~10^5 times per 300 DGPS epochs; at most a few
+    hundred distinct satellites)."""
+    key = (system, prn)
+    text = _SAT_KEYS.get(key)
+    if text is None:
+        text = _SAT_KEYS[key] = f"{system.rinex_letter}{prn:02d}"
+    return text
+
+
+_SAT_KEYS: dict[tuple[GnssSystem, int], str] = {}
 
 
 class ReceiverRole(IntEnum):
@@ -121,8 +130,8 @@ class SignalObservation:
 
     @property
     def sat_id(self) -> str:
-        """RINEX 3 satellite id, e.g. 'G05'."""
-        return f"{self.system.rinex_letter}{self.prn:02d}"
+        """RINEX 3 satellite id, e.g. 'G05' (:func:`sat_key`)."""
+        return sat_key(self.system, self.prn)
 
     def with_pseudorange(self, pseudorange_m: float) -> SignalObservation:
         """A copy with another pseudorange (``dataclasses.replace`` costs ~3 us, this ~1 us: the Hatch
