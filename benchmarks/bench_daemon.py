@@ -13,6 +13,11 @@ own ROS domain and measures, between 40 s after the start and 10 s before the en
   it (the DDS source timestamp: the daemon's own latency, what the targets are about), when the
   probe's DDS layer received it, and when the probe's Python callback ran (which adds the probe's
   own scheduling on a busy machine); p50 / p99 / p99.9 / max and a histogram of each;
+- the ekf's lag behind the IMU: for each FilterCorrection, the simulated world's true GPS time when
+  the ekf published it (DDS source timestamp) minus its epoch, over the corrections published from
+  5 s after the first one (the first is the catch-up batch after the levelling, its lag listed
+  apart); and the mechanization's own counts from its last ``/diagnostics`` (corrections applied,
+  refused as older than its row history: ``corrections_too_old``, superseded, waiting for rows);
 - the run's own report: samples lost, time-tag errors, navigation errors against the truth.
 
 The machine's load average is saved with the figures: other processes on a shared 2-core machine
@@ -55,7 +60,8 @@ class LatencyProbe:
     def __init__(self, sim_file: Path, domain: str) -> None:
         os.environ["ROS_DOMAIN_ID"] = domain
         import rclpy
-        from insgps_msgs.msg import InsState
+        from diagnostic_msgs.msg import DiagnosticArray
+        from insgps_msgs.msg import FilterCorrection, InsState
         from rclpy.node import Node
 
         from insgps_ros.nodes import qos, topics
@@ -71,6 +77,12 @@ class LatencyProbe:
         # (monotonic s, latency at publish, at DDS reception, at the callback) in ms
         self.latency_ms: list[tuple[float, float, float, float]] = []
         self.node.create_subscription(InsState, topics.INS_STATE, self._on_state, qos.SENSOR)
+        # (monotonic s of reception, lag of the ekf at publication in s) per FilterCorrection
+        self.correction_lag: list[tuple[float, float]] = []
+        self.mechanization_counts: dict[str, str] = {}
+        self.node.create_subscription(FilterCorrection, topics.CORRECTION, self._on_correction,
+                                      qos.EPOCH_OUTPUTS)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 50)
         from rclpy.executors import SingleThreadedExecutor
 
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -94,6 +106,38 @@ class LatencyProbe:
                 (now - newest_sample) / 1e6,
             )
         )
+
+    def _on_correction(self, msg: Any, info: Any) -> None:
+        mono = time.monotonic_ns()
+        real_minus_mono = time.clock_gettime_ns(time.CLOCK_REALTIME) - mono
+        published = self.world.true_gps_ns(int(info["source_timestamp"]) - real_minus_mono)
+        self.correction_lag.append((mono / 1e9, (published - int(msg.gps_time_ns)) / 1e9))
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.name == "insgps/mechanization":
+                self.mechanization_counts = {kv.key: kv.value for kv in status.values}
+
+    def ekf_figures(self) -> dict[str, object]:
+        """The ekf's lag behind the IMU and the mechanization's correction counts."""
+        lag = np.array(self.correction_lag).reshape(-1, 2)
+        steady = lag[lag[:, 0] >= lag[0, 0] + 5.0, 1] if len(lag) else np.zeros(0)
+        pc = np.percentile(steady, [50, 90, 99]) if len(steady) else None
+        counts = self.mechanization_counts
+        return {
+            "corrections_received": len(lag),
+            "first_correction_lag_s": round(float(lag[0, 1]), 3) if len(lag) else None,
+            "ekf_lag_s_after_catch_up": None if pc is None else {
+                "p50": round(float(pc[0]), 3), "p90": round(float(pc[1]), 3), "p99": round(float(pc[2]), 3),
+                "max": round(float(steady.max()), 3), "corrections": len(steady),
+            },
+            # a count the mechanization never incremented is not in its diagnostics: 0
+            "mechanization_corrections": {
+                k: int(counts.get(k, 0)) for k in ("corrections_applied", "corrections_too_old",
+                                                    "corrections_superseded", "corrections_waiting_for_rows",
+                                                    "bad_corrections")
+            } if counts else None,
+        }
 
     def _spin(self) -> None:
         while self.context.ok():
@@ -234,6 +278,7 @@ def run() -> dict[str, object]:
             "min": round(float(np.min(loads)), 2) if loads else None,
             "max": round(float(np.max(loads)), 2) if loads else None,
         },
+        "ekf": probe.ekf_figures(),
         "realtime_priority": REALTIME_PRIORITY if REALTIME_PRIORITY is not None else "shipped config",
         "exit_status": proc.returncode,
         "report": report.strip().splitlines(),
