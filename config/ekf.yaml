@@ -88,6 +88,7 @@ ekf:
     live_max_master_wait_s: 2.0       # base-data latency allowed before an epoch goes single-receiver, s
     live_hold_s: 0.2                  # an epoch's messages arrive together: process it 0.2 s after, s
     live_history_s: 120.0             # 64 Hz rows kept for (re-)initialization, s
+    live_block_wait_max_s: 0.1        # raw blocks taken in when a step is due or a GNSS message comes, at the latest after this, s
     live_reinit_wait_s: 5.0           # a restarted ekf takes the running INS's state if one arrives in this after its first raw block (an aligning INS ends the wait), s
     live_config_dir: ""               # gnss.yaml, mechanization.yaml, imu_sampler.yaml from here ('': shipped)
     fix_frame_id: "base_link"         # NavSatFix of the IMU point

@@ -26,6 +26,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +58,10 @@ from insgps_ros.params.spec import build_nav
 
 NAME = "ekf"
 _MAX_TAKE = 1000   # per subscription and block: more than any burst (two sets of 32 ephemerides)
+# a due block is looked for this many block periods after it should have arrived (the sampler's
+# publishing jitter; a block not there yet is looked for again one period later)
+_DUE_MARGIN_BLOCKS = 0.25
+_ARRIVAL_BLOCKS = 64   # blocks over which the earliest arrival is taken (a second at 64 Hz)
 
 
 class EkfApp:
@@ -128,6 +133,13 @@ class EkfApp:
         # on (not from its start: on a loaded machine discovery takes seconds, and a window that had
         # closed before the first InsState arrived made it level again while the vehicle moved)
         self.reinit_wait_s = p.number("live_reinit_wait_s")
+        self.block_wait_max_s = p.number("live_block_wait_max_s")
+        self.block_period_s = 0.0   # of the last raw block
+        self.block_taken_s = 0.0    # monotonic time the last raw block was taken
+        self._block_taken_at_last_wake = 0.0
+        # monotonic time a row was taken minus its GPS time, s, of the last blocks: their minimum is
+        # when a block arrives (the others were taken late, at a later wake-up)
+        self.arrival_offsets: deque[float] = deque(maxlen=_ARRIVAL_BLOCKS)
         self.reinit_until: float | None = None
         self.pending_ins: list[Any] = []   # running-INS states of the wait, oldest first
         self.sequence = 0
@@ -150,10 +162,11 @@ class EkfApp:
         self.diagnostics = Diagnostics(ctx, self._report_locked)
         # the raw blocks and the GNSS inputs in one thread of their own, one wait set
         # (skeleton.DedicatedReader: the executor's ~0.4 ms of CPU per 64 Hz block saved); the InsState
-        # of a restart and the diagnostics in the executor's thread, all under one lock. In the reader,
-        # the GNSS messages of a wake-up are taken before its blocks, and each block takes those that
-        # arrived since (_take_waiting_inputs): the order in which the filter sees them is the
-        # executor's of before or closer to their arrival.
+        # of a restart and the diagnostics in the executor's thread, all under one lock. A GNSS
+        # message wakes the reader; the raw blocks do not: they are taken at every wake-up and when
+        # the filter's next step is due (_after_wake), not one wake-up per 64 Hz block. In a wake-up
+        # the GNSS messages are taken before the blocks, and each block takes those that arrived
+        # since (_take_waiting_inputs); the filter steps after them.
         self.lock = threading.Lock()
         with self.lock:  # no callback before the reader's subscriptions are known here
             self.reader = DedicatedReader(
@@ -168,9 +181,10 @@ class EkfApp:
                     ReaderTopic(GlonassEphemeris, topics.GLONASS_EPHEMERIS, qos.LATCHED_INPUTS,
                                 self._on_glonass_eph),
                     ReaderTopic(DualAntennaHeading, topics.HEADING, qos.INPUTS, self._on_heading),
-                    ReaderTopic(RawImuBlock, topics.RAW_IMU, qos.RAW, self._on_block),
+                    ReaderTopic(RawImuBlock, topics.RAW_IMU, qos.RAW, self._on_block, wakes=False),
                 ],
                 self.lock,
+                after_wake=self._after_wake,
             )
             self.input_subs = self.reader.subscriptions[:-1]
 
@@ -208,12 +222,41 @@ class EkfApp:
         self.counts["blocks"] += 1
         times, samples = convert.raw_imu_samples(msg)
         self.filter.add_samples(times, samples, volts)
+        self.block_period_s = len(times) / self.rate_hz
+        self.block_taken_s = time.monotonic()
+        store = self.filter.rows.store
+        if len(store.t):  # when the rows of a block are in, against their time: the earliest of late
+            self.arrival_offsets.append(self.block_taken_s - store.end_ns / 1e9)
         if self.reinit_until is None:
             self.reinit_until = time.monotonic() + self.reinit_wait_s
+
+    def _after_wake(self) -> float | None:
+        """After the blocks and messages of a wake-up (skeleton.DedicatedReader): re-initialize from
+        the running INS or step the filter; returns how long the reader may wait for the next
+        GNSS message before it takes the blocks in again: until the block that brings the rows to
+        the filter's next due time (LiveFilter.due_ns) should be in (the blocks come in real time:
+        the row's GPS time plus the earliest offset of arrival seen, plus a quarter block period),
+        at most ``live_block_wait_max_s``."""
+        if self.reinit_until is None:
+            return self.block_wait_max_s  # no raw block yet
         self._reinitialize_if_possible()
-        if not self.filter.initialized and time.monotonic() < self.reinit_until:
-            return  # a running INS may still be announced
+        now = time.monotonic()
+        if not self.filter.initialized and now < self.reinit_until:
+            return min(self.block_wait_max_s, self.reinit_until - now)  # a running INS may still come
         self._step()
+        due, store = self.filter.due_ns, self.filter.rows.store
+        if due is None or len(store.t) == 0 or not self.arrival_offsets:
+            return self.block_wait_max_s
+        period, dt_ns = self.block_period_s, store.dt_ns
+        rows_ahead = max(-(-(due - store.end_ns) // dt_ns), 1)   # rows until the first at or after due
+        due_row_ns = store.end_ns + rows_ahead * dt_ns
+        due_in_s = due_row_ns / 1e9 + min(self.arrival_offsets) + _DUE_MARGIN_BLOCKS * period - now
+        # a block later than due: looked for again a quarter period later, then once per period
+        # (64 Hz at most while the sampler is late or stopped, never a busy loop)
+        late = self.block_taken_s == self._block_taken_at_last_wake
+        self._block_taken_at_last_wake = self.block_taken_s
+        floor = period if late else _DUE_MARGIN_BLOCKS * period
+        return min(self.block_wait_max_s, max(due_in_s, floor))
 
     def _on_remote(self, msg: Any) -> None:
         self.counts["remote_epochs"] += 1

@@ -203,12 +203,14 @@ def publish(publisher: Any, msg: Any) -> bool:
 
 
 class ReaderTopic(NamedTuple):
-    """One subscription of a :class:`DedicatedReader`."""
+    """One subscription of a :class:`DedicatedReader`; ``wakes=False``: a message of it does not wake
+    the thread, its queue is taken at every wake-up (a stream batched between the others)."""
 
     msg_type: Any
     topic: str
     qos_profile: Any
     callback: Callable[[Any], None]
+    wakes: bool = True
 
 
 class DedicatedReader:
@@ -223,18 +225,22 @@ class DedicatedReader:
     them all. After each wake-up the thread takes every message already queued, subscription by
     subscription in the order of ``topics``, and runs its callback under ``lock``, which the app's
     other callbacks (the executor's thread) take as well: all callbacks of the reader run in one
-    thread, in that order. The thread exists before ``_settle_process``, so it gets the node's
+    thread, in that order. ``after_wake`` (optional, under the lock too) runs after the messages of
+    each wake-up and returns how long the next wait may last at most (seconds; None: until a waking
+    message). The thread exists before ``_settle_process``, so it gets the node's
     realtime priority. An exception in a callback ends the node like one in the executor: logged
     with its traceback, exit status 1 (:func:`run_node`), so the launcher restarts it.
     """
 
     def __init__(self, ctx: NodeContext, suffix: str, topics: Sequence[ReaderTopic],
-                 lock: threading.Lock) -> None:
+                 lock: threading.Lock, after_wake: Callable[[], float | None] | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from rclpy.node import Node
 
         self._ctx = ctx
         self._lock = lock
+        self._after_wake = after_wake
+        self._wakes = [t.wakes for t in topics]
         self._node: Any = Node(f"{ctx.name}_{suffix}", context=ctx.node.context,
                                start_parameter_services=False, enable_rosout=False)
         # the rclpy Subscription of each topic, in the order given (take_waiting works on them)
@@ -260,16 +266,18 @@ class DedicatedReader:
                 for sub in subs:
                     handles.enter_context(sub.handle)
                 handles.enter_context(self._wake)
-                wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, context.handle)
+                waking = [sub for sub, wakes in zip(subs, self._wakes, strict=True) if wakes]
+                wait_set = _rclpy.WaitSet(len(waking), 1, 0, 0, 0, 0, context.handle)
+                timeout_ns = -1
                 while not self._stop.is_set():
                     wait_set.clear_entities()
-                    for sub in subs:
+                    for sub in waking:
                         wait_set.add_subscription(sub.handle)
                     wait_set.add_guard_condition(self._wake)
-                    wait_set.wait(-1)
+                    wait_set.wait(timeout_ns)
                     ready = wait_set.get_ready_entities("subscription")
-                    for sub in subs:
-                        if sub.handle.pointer not in ready:
+                    for sub, wakes in zip(subs, self._wakes, strict=True):
+                        if wakes and sub.handle.pointer not in ready:
                             continue
                         current = sub
                         while not self._stop.is_set():  # every message already here
@@ -278,6 +286,10 @@ class DedicatedReader:
                                 break
                             with self._lock:
                                 sub.callback(got[0])
+                    if self._after_wake is not None and not self._stop.is_set():
+                        with self._lock:
+                            wait_s = self._after_wake()
+                        timeout_ns = -1 if wait_s is None else max(round(wait_s * 1e9), 0)
         except Exception:
             if self._stop.is_set() or not context.ok():
                 return  # the node is stopping (SIGINT/SIGTERM shut the context down)

@@ -166,6 +166,14 @@ LIVE_SPECS: tuple[ParamSpec, ...] = (
     _f("live_hold_s", "s", "node: process an epoch once the IMU data are this far past it", 0.0, 10.0),
     _f("live_history_s", "s", "node: 64 Hz rows kept (initialization, re-initialization)", 10.0, 3600.0),
     _f(
+        "live_block_wait_max_s",
+        "s",
+        "node: the raw IMU blocks are taken in when the filter's next step is due or a GNSS message "
+        "arrives, at the latest after this long",
+        0.01,
+        1.0,
+    ),
+    _f(
         "live_reinit_wait_s",
         "s",
         "node: from its first raw IMU block, wait this long for a running INS to re-initialize from "

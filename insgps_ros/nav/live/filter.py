@@ -26,6 +26,11 @@ results come from the same code:
   applied as its own update, not merged as post-mission (measured on the live demo bag in arrival
   order: 3 of 144 epochs, 2.4 mm, before this wait).
 
+After each step, :attr:`LiveFilter.due_ns` says when another step can make progress without a new
+message: the IMU data time (the rows' end) the next event waits for (its time plus ``hold_s``, the
+end of a master or heading wait, the next levelling try), or None when only a new message can;
+the ekf node steps when that block is in instead of at every 64 Hz block.
+
 After each epoch :meth:`LiveFilter.step` returns an :class:`EpochResult`: the corrected state at
 the epoch, its covariance, the sensor-error estimates and what the updates did. The forward
 record is trimmed to its last epoch (live runs do not smooth). :meth:`initialize_from` restarts
@@ -108,6 +113,8 @@ class LiveFilter:
         self._seen_results = 0
         self._next_init_ns = 0
         self._heading_seen_ns: int | None = None
+        self.due_ns: int | None = None      # step(): the data time the next step waits for
+        self._pair_due_ns: int | None = None
 
     # ----------------------------------------------------------------- inputs
     def add_samples(self, times_ns: IntArray, samples: FloatArray, volts: bool = True) -> None:
@@ -159,6 +166,7 @@ class LiveFilter:
                 self._master.popleft()                     # too old for any later remote epoch
             later = any(m.gps_ns >= rem.gps_ns for m in self._master)
             if dgps and not later and data_now_ns - rem.gps_ns < wait:
+                self._pair_due_ns = rem.gps_ns + wait
                 return                                     # its master epoch may still come
             near = [m for m in self._master if abs(m.gps_ns - rem.gps_ns) <= max_dt]
             best = min(near, key=lambda m: abs(m.gps_ns - rem.gps_ns)) if near and dgps else None
@@ -205,6 +213,15 @@ class LiveFilter:
         return self.fp.engine is not None
 
     def step(self) -> list[EpochResult]:
+        """Every event that can be processed with the rows and messages so far; sets :attr:`due_ns`."""
+        self.due_ns = None
+        self._pair_due_ns = None
+        out = self._step()
+        if self._pair_due_ns is not None:
+            self.due_ns = self._pair_due_ns if self.due_ns is None else min(self.due_ns, self._pair_due_ns)
+        return out
+
+    def _step(self) -> list[EpochResult]:
         rows = self.rows.store.rows()
         if len(rows) == 0:
             return []
@@ -220,12 +237,15 @@ class LiveFilter:
             tag = self.source.peek_tag()
             # the start takes a dual-antenna heading within a second of the epoch (ForwardPass._start)
             if tag is None or data_now < tag + NS_PER_S + hold:
+                self.due_ns = None if tag is None else tag + NS_PER_S + hold
                 return []
             if tag < rows.start_ns:
                 self.source.advance()
                 self.stats["epoch: before the stored IMU rows"] += 1
+                self.due_ns = data_now                  # the next epoch may be ready now
                 return []
             if data_now < self._next_init_ns:
+                self.due_ns = self._next_init_ns
                 return []
             fp.headings = list(self._headings)
             try:
@@ -238,6 +258,7 @@ class LiveFilter:
                 # made it stays the same: try again a window later (a try costs two fixes and the
                 # detector over up to levelling_max_s of rows; every 64 Hz block would be too much)
                 self._next_init_ns = data_now + round(fp.opt.alignment.static_window_s * NS_PER_S)
+                self.due_ns = self._next_init_ns
                 return []
             out.append(self._result("start"))
         eng = fp.engine
@@ -270,11 +291,13 @@ class LiveFilter:
             t_next = t_g if take_gnss else t_h
             assert t_next is not None
             if max(t_next, t_h if merged and t_h is not None else t_next) + hold > data_now:
+                self.due_ns = max(t_next, t_h if merged and t_h is not None else t_next) + hold
                 break                                    # wait for the rows (and late messages)
             if self._remote and t_next > self._remote[0].gps_ns - _UNPAIRED_MARGIN_NS:
                 break                                    # a remote epoch still waits for its master
             if (take_gnss and not merged and t_g is not None and self._heading_seen_ns is not None
                     and self._heading_seen_ns < t_g - merge and data_now - t_g < wait):
+                self.due_ns = t_g + wait
                 break                                    # the heading of this epoch may still come
             try:
                 fp._advance_with_virtual(t_next)
@@ -291,6 +314,7 @@ class LiveFilter:
             except NavError as err:
                 self.stats[f"filter error: {err}"] += 1
                 self._restart_pass()
+                self.due_ns = data_now                  # the restarted pass may start now
                 return out
             eng = fp.engine
             assert eng is not None

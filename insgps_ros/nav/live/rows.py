@@ -40,27 +40,56 @@ def first_on_output_grid(grid_ns: IntArray, group_ns: int) -> int | None:
 
 
 class RowStore:
-    """64 Hz rows in time order, trimmed to a window; contiguous (a gap clears it)."""
+    """64 Hz rows in time order, trimmed to a window; contiguous (a gap clears it).
+
+    Appended in place into arrays with room to spare (a 64 Hz block copies its own rows, not the
+    window: with 120 s kept, ~430 kB a block before); :attr:`t`, :attr:`w`, :attr:`f` and
+    :meth:`rows` are views. A view handed out earlier keeps its rows: appends write past it only,
+    and a restart, a trim or a growth moves the rows to new arrays.
+    """
 
     def __init__(self, dt_ns: int, keep_ns: int) -> None:
         self.dt_ns = dt_ns
         self.keep_ns = keep_ns
-        self.t = np.empty(0, np.int64)
-        self.w = np.empty((0, 3))
-        self.f = np.empty((0, 3))
+        self._n = 0
+        self._t = np.empty(0, np.int64)
+        self._w = np.empty((0, 3))
+        self._f = np.empty((0, 3))
+
+    @property
+    def t(self) -> IntArray:
+        return self._t[: self._n]
+
+    @property
+    def w(self) -> FloatArray:
+        return self._w[: self._n]
+
+    @property
+    def f(self) -> FloatArray:
+        return self._f[: self._n]
+
+    def _move(self, first: int, last: int, capacity: int) -> None:
+        """Rows first..last-1 into new arrays of ``capacity`` rows."""
+        t, w, f = np.empty(capacity, np.int64), np.empty((capacity, 3)), np.empty((capacity, 3))
+        n = last - first
+        t[:n], w[:n], f[:n] = self._t[first:last], self._w[first:last], self._f[first:last]
+        self._t, self._w, self._f, self._n = t, w, f, n
 
     def add(self, t: IntArray, w: FloatArray, f: FloatArray) -> bool:
         """Append; False (and the store restarts with these rows) when they do not follow on."""
         joined = True
-        if len(self.t) and len(t) and int(t[0]) - int(self.t[-1]) != self.dt_ns:
-            self.t, self.w, self.f = np.empty(0, np.int64), np.empty((0, 3)), np.empty((0, 3))
+        n, m = self._n, len(t)
+        if n and m and int(t[0]) - int(self._t[n - 1]) != self.dt_ns:
+            self._move(0, 0, 0)
+            n = 0
             joined = False
-        self.t = np.concatenate([self.t, t])
-        self.w = np.vstack([self.w, w])
-        self.f = np.vstack([self.f, f])
-        if len(self.t) and int(self.t[-1]) - int(self.t[0]) > 1.25 * self.keep_ns:
-            cut = int(np.searchsorted(self.t, int(self.t[-1]) - self.keep_ns))
-            self.t, self.w, self.f = self.t[cut:], self.w[cut:], self.f[cut:]
+        if n + m > len(self._t):
+            self._move(0, n, max(2 * (n + m), 64))
+        self._t[n : n + m], self._w[n : n + m], self._f[n : n + m] = t, w, f
+        self._n = n = n + m
+        if n and int(self._t[n - 1]) - int(self._t[0]) > 1.25 * self.keep_ns:
+            cut = int(np.searchsorted(self._t[:n], int(self._t[n - 1]) - self.keep_ns))
+            self._move(cut, n, 2 * (n - cut))
         return joined
 
     def rows(self) -> ImuRows:
