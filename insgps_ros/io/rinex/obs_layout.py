@@ -54,6 +54,9 @@ class SystemLayout:
         self.wavelength_factors = header.wavelength_factors
         self.wavelength_factors_sat = header.wavelength_factors_sat
         self._freq: dict[tuple[str, int], float] = {}
+        # per column, what decode needs, looked up once (decode runs per satellite and epoch)
+        self._fields = [(col.index * FIELD_WIDTH, col.index * FIELD_WIDTH + _VALUE_WIDTH, col.signal,
+                         col.attribute, col.scale, col.type_letter == "L", col) for col in self.columns]
 
     def frequency_hz(self, signal: str, prn: int) -> float:
         key = (signal, prn)
@@ -67,28 +70,27 @@ class SystemLayout:
                power_failure: bool) -> list[SignalObservation]:
         """One satellite's fields (concatenated, 16 characters each) -> its signals."""
         signals: dict[str, SignalObservation] = {}
-        for col in self.columns:
-            start = col.index * FIELD_WIDTH
-            text = data[start:start + _VALUE_WIDTH]
+        for start, end, signal, attribute, scale, is_phase, col in self._fields:
+            text = data[start:end]
             if not text or text.isspace():
                 continue
             try:
-                value = float(text) / col.scale
+                value = float(text) / scale
             except ValueError:
                 stats.skip("unreadable observation value", line_no,
-                           f"{self.letter}{prn:02d} {col.type_letter}{col.signal} = {text.strip()!r}")
+                           f"{self.letter}{prn:02d} {col.type_letter}{signal} = {text.strip()!r}")
                 continue
-            obs = signals.get(col.signal)
+            obs = signals.get(signal)
             if obs is None:
-                obs = signals[col.signal] = SignalObservation(
-                    system=self.system, prn=prn, signal=col.signal,
-                    frequency_hz=self.frequency_hz(col.signal, prn))
-            setattr(obs, col.attribute, value)
-            if col.type_letter == "L":
-                lli_char = data[start + _VALUE_WIDTH:start + _VALUE_WIDTH + 1]
+                obs = signals[signal] = SignalObservation(
+                    system=self.system, prn=prn, signal=signal,
+                    frequency_hz=self.frequency_hz(signal, prn))
+            setattr(obs, attribute, value)
+            if is_phase:
+                lli_char = data[end:end + 1]
                 lli = int(lli_char) if lli_char.isdigit() else 0
                 obs.cycle_slip = bool(lli & 1) or power_failure
-                obs.half_cycle_resolved = self._half_cycle_resolved(prn, col.signal, lli)
+                obs.half_cycle_resolved = self._half_cycle_resolved(prn, signal, lli)
         return list(signals.values())
 
     def _half_cycle_resolved(self, prn: int, signal: str, lli: int) -> bool:

@@ -115,6 +115,14 @@ class CarrierEpoch:
     pos_e: FloatArray
     remote_segments: dict[tuple[str, str], int]
     master_segments: dict[tuple[str, str], int]
+    _carriers: tuple[dict[str, tuple[str, float]], dict[str, tuple[str, float]]] | None = None
+
+    def carriers(self) -> tuple[dict[str, tuple[str, float]], dict[str, tuple[str, float]]]:
+        """(remote, master) carrier tables (:func:`_carriers_m`), computed once: an epoch is the
+        end of one TDCP span and the start of the next."""
+        if self._carriers is None:
+            self._carriers = (_carriers_m(self.pair.remote), _carriers_m(self.pair.master))
+        return self._carriers
 
 
 @dataclass
@@ -247,7 +255,7 @@ def tdcp_velocity(a: CarrierEpoch, b: CarrierEpoch, gps_ns: int, config: TdcpCon
     span_s = (b.pair.remote.gps_ns - a.pair.remote.gps_ns) / NS_PER_S
     if span_s <= 0.0:
         raise NavError(f"epoch {gps_ns}: TDCP span {span_s} s")
-    carriers = [_carriers_m(e) for e in (a.pair.remote, a.pair.master, b.pair.remote, b.pair.master)]
+    carriers = [*a.carriers(), *b.carriers()]      # remote a, master a, remote b, master b
     keys_b = set(b.dd.remote.transmissions.keys)
     keys_a = set(a.dd.remote.transmissions.keys)
     sats: list[str] = []
