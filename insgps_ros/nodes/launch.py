@@ -510,6 +510,11 @@ def run(options: RunOptions) -> int:
         except (ValueError, DataError, OSError) as err:
             log.error("evaluation failed: %s", err)
             status = status or 1
+        try:
+            log.info("the simulation's truth (for insgps report --reference): %s", write_truth(sim_file))
+        except (ValueError, DataError, OSError) as err:
+            log.error("writing the simulation's truth failed: %s", err)
+            status = status or 1
     return status if status != EXIT_OK else 0
 
 
@@ -633,6 +638,27 @@ def _stop_sim(proc: subprocess.Popen[str] | None) -> None:
         proc.wait(timeout=5)
     except subprocess.TimeoutExpired:
         proc.kill()
+
+
+TRUTH_FILE = "truth.csv"
+TRUTH_RATE_HZ = 64.0  # the rate of the navigation outputs (DESIGN.md), so insgps report compares row for row
+
+
+def write_truth(sim_file: Path) -> Path:
+    """The simulated drive as a trajectory CSV (DESIGN.md layout, IMU point, no ``sd_`` columns) beside
+    the run's simulation.yaml: the reference that ``insgps report SOLUTION --reference`` takes for a
+    replayed bag of the run. Written atomically (io/atomic.py), so a failed write leaves no file."""
+    from insgps_ros.io.trajectory.csv import TrajectoryRows, write_trajectory
+    from insgps_ros.params.simulation import load_drive, load_simulation
+
+    traj = load_drive(load_simulation(sim_file)).trajectory
+    ns = traj.sample_times_ns(TRUTH_RATE_HZ)
+    s = traj.sample_gps(ns)
+    rows = TrajectoryRows.build(ns, s.lat_rad, s.lon_rad, s.height_m, vel_enu=s.vel_l, roll_rad=s.roll_rad,
+                                pitch_rad=s.pitch_rad, heading_rad=s.heading_rad)
+    out = sim_file.parent / TRUTH_FILE
+    write_trajectory(out, rows, [f"truth of {sim_file} (the simulated drive, IMU point)"], output=False)
+    return out
 
 
 def report(sim_file: Path, bag: Path | None, monitor: StatusMonitor) -> str:
