@@ -12,7 +12,8 @@ never written) are read too, in split order. Each file is read with rosbags; an 
 its summary and footer (the writer did not close it) is read by a linear scan of its records with
 the ``mcap`` package (Foxglove's reference reader) up to the last complete record, and the bag's
 :attr:`Bag.notes` say so, with the time of the last message read. A SQLite file is read up to its
-last commit (sqlite's own journal makes that consistent).
+last commit: a hot rollback journal (or WAL) that a killed writer left is rolled back first with
+an ordinary sqlite open (rosbags opens the file immutable, which ignores it).
 
 Message versions. The bag stores each type's definition (MCAP schema / SQLite
 ``message_definitions``). :meth:`Bag.check_types` rebuilds the type from the bag's definition and
@@ -213,7 +214,43 @@ def _add_topic(bag: Bag, topic: str, msgtype: str, msgdef: str, count: int, sour
         info.msgdef = info.msgdef or msgdef
 
 
+_SQLITE_LOCK_WAIT_S = 0.5  # a live writer's transaction: do not wait for it
+
+
+def _roll_back_hot_journal(path: Path, bag: Bag) -> bool:
+    """A SQLite file whose writer was killed inside a transaction keeps a hot rollback journal
+    (``<file>-journal``) or an unmerged ``-wal``; rosbags opens the file ``immutable``, which ignores
+    them and can read a half-written page ("database disk image is malformed"). An ordinary sqlite
+    open rolls the journal back (replays the WAL) to the last commit, as any ROS 2 tool's open would;
+    it changes the file in place (a writer still running holds its lock: sqlite leaves its journal
+    alone), and the bag's notes say so. True when there was such a file."""
+    import sqlite3
+
+    leftovers = [q for q in (Path(f"{path}-journal"), Path(f"{path}-wal")) if q.exists()]
+    if not leftovers:
+        return False
+    try:
+        conn = sqlite3.connect(path, timeout=_SQLITE_LOCK_WAIT_S)
+        try:
+            check = conn.execute("PRAGMA quick_check").fetchone()
+        finally:
+            conn.close()
+    except sqlite3.OperationalError as err:
+        if "locked" not in str(err):
+            raise BagError(f"{path}: cannot roll back its journal {leftovers[0].name}: {err}") from err
+        return False  # its writer is alive: the journal is not hot; rosbags reads the last commit
+    except sqlite3.Error as err:
+        raise BagError(f"{path}: cannot roll back its journal {leftovers[0].name}: {err}") from err
+    if not check or check[0] != "ok":
+        raise BagError(f"{path}: damaged after rolling back {leftovers[0].name}: {check}")
+    bag.notes.append(f"{path}: not closed by its writer ({leftovers[0].name} left); opened with sqlite "
+                     "first, which rolled back to its last commit what was not committed")
+    return True
+
+
 def _index_file(path: Path, bag: Bag) -> None:
+    if path.suffix != ".mcap":
+        _roll_back_hot_journal(path, bag)  # before rosbags' immutable read, which would ignore it
     try:
         with Reader(path) as reader:
             counts: dict[str, int] = {}

@@ -144,10 +144,13 @@ def test_recorder_killed_leaves_a_bag_read_to_its_last_flush(tmp_path: Path, sto
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     assert not (bag / "metadata.yaml").exists()          # never closed
+    hot_journal = list(bag.rglob("*.db3-journal"))         # killed inside a transaction (most runs)
     b = open_bag(bag)
     times = [m.log_time_ns for m in b.messages()]
     # 300+ messages were written at 10 ms log-time steps, flushed every 0.5 s of log time
-    assert len(times) >= 250
+    assert len(times) >= 250, b.notes
+    if hot_journal:  # rolled back before rosbags' immutable read (which ignored it: "malformed")
+        assert any("rolled back to its last commit what was not committed" in n for n in b.notes), b.notes
     assert times == [T0_NS + i * 10_000_000 for i in range(len(times))]   # a gap-free prefix
     if storage == "mcap":
         assert b.notes and "not closed by its writer" in b.notes[0]
