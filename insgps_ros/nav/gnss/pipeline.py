@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -116,10 +116,19 @@ def spp_solutions(epochs: Iterable[ObservationEpoch], store: EphemerisStore, sol
     neighbours have a continuous carrier and a Doppler velocity is the receiver's own
     time-differenced carrier combined with them instead (:mod:`tdcp`, one epoch late)."""
     solutions = _spp_solutions(epochs, store, solver, iono, stats, None if tdcp is None else tdcp.max_gap_s)
+    return _with_tdcp(solutions, lambda s: s.vel_e is not None, tdcp, stats)
+
+
+def _with_tdcp(solutions: Iterator[EpochSolution], has_velocity: Callable[[EpochSolution], bool],
+               tdcp: TdcpConfig | None, stats: PipelineStats | None) -> Iterator[EpochSolution]:
+    """``solutions`` as they are without ``tdcp``; with it, the velocity of a solution whose
+    neighbours have a continuous carrier and a Doppler velocity (``has_velocity``: the one
+    TDCP may be combined with) replaced by the time-differenced carrier one (:mod:`tdcp`,
+    one epoch late), counted in ``stats.tdcp_velocities``."""
     if tdcp is None:
         yield from solutions
         return
-    items = ((s, s.carrier, s.vel_e, s.vel_cov_e) if s.vel_e is not None else (s, None, None, None)
+    items = ((s, s.carrier, s.vel_e, s.vel_cov_e) if has_velocity(s) else (s, None, None, None)
              for s in solutions)
     for sol, velocity in central_velocities(items, tdcp):
         if velocity is not None:
@@ -163,17 +172,7 @@ def dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[Observat
     slip flags neither), the lock-time and chi-square checks of :mod:`tdcp` remain."""
     solutions = _dgps_solutions(remote, master, master_pos_e, store, solver, dd, iono, stats,
                                 None if tdcp is None else tdcp.max_gap_s)
-    if tdcp is None:
-        yield from solutions
-        return
-    items = ((s, s.carrier, s.vel_e, s.vel_cov_e) if s.dd_velocity is not None else (s, None, None, None)
-             for s in solutions)
-    for sol, velocity in central_velocities(items, tdcp):
-        if velocity is not None:
-            sol.vel_e, sol.vel_cov_e, sol.tdcp = velocity.vel_e, velocity.cov_e, velocity
-            if stats is not None:
-                stats.tdcp_velocities += 1
-        yield sol
+    return _with_tdcp(solutions, lambda s: s.dd_velocity is not None, tdcp, stats)
 
 
 def _dgps_solutions(remote: Iterable[ObservationEpoch], master: Iterable[ObservationEpoch],
