@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
+from insgps_ros.io.fixed_format import COMPILED_MIN_ROWS
 from insgps_ros.io.trajectory.rows import (
     CHUNK_ROWS,
     COLUMNS,
@@ -68,9 +69,12 @@ class TrajectoryWriter:
 
     def write(self, rows: RowSource) -> None:
         n = len(rows.gps_ns)
+        # the formatter is chosen by the table's size, not the chunk's: the last chunk of a large
+        # table (15 200 of 115 200 rows) took the Python path, 0.4 s per 30-minute file
+        compiled = True if n >= COMPILED_MIN_ROWS else None
         for start in range(0, n, CHUNK_ROWS):
             part = slice(start, min(start + CHUNK_ROWS, n))
-            self._out.write(format_bytes(rows, self._output, part).decode())
+            self._out.write(format_bytes(rows, self._output, part, compiled).decode())
         self.rows += n
 
 

@@ -135,15 +135,19 @@ def _numeric(rows: RowSource, output: bool, part: slice) -> FloatArray:
     return np.column_stack(cols)
 
 
-def format_bytes(rows: RowSource, output: bool = True, part: slice | None = None) -> bytes:
+def format_bytes(rows: RowSource, output: bool = True, part: slice | None = None,
+                 compiled: bool | None = None) -> bytes:
     """The CSV lines (with line ends) of ``part`` of the rows, as bytes (compiled fixed-point,
-    :mod:`insgps_ros.io.fixed_format`; NaN, an unknown value, is an empty cell)."""
+    :mod:`insgps_ros.io.fixed_format`; NaN, an unknown value, is an empty cell). ``compiled``: as
+    in :func:`~insgps_ros.io.fixed_format.format_table` (None: chosen by the part's size; a writer
+    of a large table in chunks passes True, so its last, shorter chunk is not formatted in Python)."""
     part = slice(0, len(rows.gps_ns)) if part is None else part
     values = _numeric(rows, output, part)
     if not output:
-        return format_table(values, _REFERENCE_DECIMALS)
+        return format_table(values, _REFERENCE_DECIMALS, compiled=compiled)
     labels, codes = np.unique(np.asarray(rows.mode[part]), return_inverse=True)
-    return format_table(values, _OUTPUT_DECIMALS, 10, [str(x) for x in labels], codes.astype(np.int64))
+    return format_table(values, _OUTPUT_DECIMALS, 10, [str(x) for x in labels], codes.astype(np.int64),
+                        compiled=compiled)
 
 
 def format_rows(rows: RowSource, output: bool = True) -> list[str]:

@@ -72,3 +72,28 @@ def test_outputs_checked_before_the_work(tmp_path: Path) -> None:
     with pytest.raises(DataError, match=r"folder .*missing does not exist"), \
             open_trajectory(tmp_path / "missing" / "t.csv"):
         raise AssertionError("not reached")
+
+
+def test_a_large_table_is_formatted_compiled_to_its_last_chunk(tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """The formatter is chosen by the table's size: the last, shorter chunk of a large table is not
+    sent to the Python path (it was: 15 200 of 115 200 rows of a 30-minute run, 0.4 s a file)."""
+    from insgps_ros.io import fixed_format
+    from insgps_ros.io.trajectory.rows import CHUNK_ROWS
+
+    n = CHUNK_ROWS + 100
+    assert n >= fixed_format.COMPILED_MIN_ROWS and n % CHUNK_ROWS < fixed_format.COMPILED_MIN_ROWS
+    t = from_week_tow(2320, 1.5) + np.arange(n, dtype=np.int64) * 15_625_000
+    rng = np.random.default_rng(1)
+    rows = TrajectoryRows.build(t, np.radians(51.0 + rng.normal(0, 1e-3, n)), np.radians(np.full(n, -114.0)),
+                                rng.normal(1100.0, 5.0, n), solution="ins-dgps", num_sats=7,
+                                sd_enu_m=np.abs(rng.normal(0, 1, (n, 3))))
+    whole = format_rows(rows)          # one call on the whole table (compiled)
+
+    def refuse(*args: object) -> bytes:
+        raise AssertionError("Python formatting path used for a large table")
+
+    monkeypatch.setattr(fixed_format, "_format_python", refuse)
+    write_trajectory(tmp_path / "big.csv", rows)
+    lines = (tmp_path / "big.csv").read_text().splitlines()
+    assert lines[0] == ",".join(OUTPUT_COLUMNS) and lines[1:] == whole
