@@ -33,7 +33,7 @@ from insgps_ros.nav.gnss.pipeline import EpochSolution, PipelineStats, dgps_solu
 from insgps_ros.nav.gnss.propagation import KlobucharCoefficients
 from insgps_ros.nav.gnss.smoothing import HatchSmoother
 from insgps_ros.nav.gnss.solutions import cov_enu
-from insgps_ros.nav.gnss.types import Ephemeris, FloatArray, ObservationEpoch, ReceiverRole
+from insgps_ros.nav.gnss.types import Ephemeris, FloatArray, GnssSystem, ObservationEpoch, ReceiverRole
 from insgps_ros.nav.gpstime import NS_PER_S, to_unix_ns
 from insgps_ros.params.gnss import GnssSettings
 
@@ -152,8 +152,9 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
     systems = tuple(s.system for s in settings.solver.systems())     # what the solvers use
     if not any(system in systems for system, _ in store.satellites):
         raise DataError(f"{nav_names}: no usable {'/'.join(s.name for s in systems)} ephemeris")
+    wanted = used_signals(settings)
     remote_epochs: Iterable[ObservationEpoch] = gnss_files.load_observation_epochs(
-        remote, ReceiverRole.REMOTE, "remote", systems)
+        remote, ReceiverRole.REMOTE, "remote", systems, wanted)
     if select is not None:
         remote_epochs = select(remote_epochs)
     if settings.hatch is not None:
@@ -177,7 +178,8 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         assert master is not None
         master_pos, source, warnings = master_position(master, master_pos_e)
         comments.append(f"master {master} at ECEF {master_pos.round(4).tolist()} m ({source})")
-        master_epochs = gnss_files.load_observation_epochs(master, ReceiverRole.MASTER, "master", systems)
+        master_epochs = gnss_files.load_observation_epochs(master, ReceiverRole.MASTER, "master", systems,
+                                                           wanted)
         if settings.hatch is not None:
             master_epochs = HatchSmoother(settings.hatch).stream(master_epochs)
         solutions = dgps_solutions(remote_epochs, master_epochs, master_pos, store, settings.solver,
@@ -200,6 +202,19 @@ def solve_gnss(settings: GnssSettings, remote: Path, nav: Path | Sequence[Path],
         raise DataError(f"{remote}: no epoch could be solved ({stats.epochs} epochs read; "
                         f"{summary_skipped(stats)})")
     return GnssResult(mode, rows, stats, master_pos, source, broadcast.iono_source, comments, warnings)
+
+
+def used_signals(settings: GnssSettings) -> dict[GnssSystem, frozenset[str]]:
+    """The signals the solvers can use, per system: SPP's and the double differences' preference
+    lists (config ``signal_*``, ``dd_signal_*``). A RINEX reader asked for these decodes their
+    code, carrier, Doppler and C/N0 and only the carrier phase of the other signals (TDCP takes
+    each satellite's first carrier, whatever its signal): about half the fields of a multi-band
+    file. Carrier smoothing and the carrier segments work per signal: those of the signals used
+    do not change."""
+    out: dict[GnssSystem, set[str]] = {}
+    for sysig in (*settings.solver.systems(), *settings.dd.systems()):
+        out.setdefault(sysig.system, set()).update(sysig.preferences)
+    return {system: frozenset(sigs) for system, sigs in out.items()}
 
 
 def receiver_type(path: Path) -> str:

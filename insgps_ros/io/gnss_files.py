@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import importlib
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -104,15 +104,19 @@ def _refuse(path: Path, fmt: str, what: str) -> DataError:
 
 
 def load_observation_epochs(path: str | Path, role: ReceiverRole, receiver_id: str = "",
-                            systems: Iterable[GnssSystem] | None = None) -> Iterator[ObservationEpoch]:
+                            systems: Iterable[GnssSystem] | None = None,
+                            signals: Mapping[GnssSystem, Iterable[str]] | None = None
+                            ) -> Iterator[ObservationEpoch]:
     """Stream the observation epochs of a RINEX observation file or a UBX / RTCM 3 log.
 
-    ``systems``: decode only these systems' satellites from RINEX (None: all); logs give all.
+    ``systems``: decode only these systems' satellites from RINEX (None: all); ``signals``: all
+    observables of these signals of a system and only the carrier phase of its others (system ->
+    codes such as ``"1C"``; a system not named: all); logs give all.
     """
     path = Path(path)
     fmt = sniff_format(path)
     if fmt == "rinex_obs":
-        return read_obs(path, role, receiver_id, systems=systems)
+        return read_obs(path, role, receiver_id, systems=systems, signals=signals)
     if fmt in ("ubx", "rtcm3"):
         epochs: Iterator[ObservationEpoch] = _receiver_logs(path, fmt).observation_epochs(
             path, role, receiver_id)

@@ -11,7 +11,7 @@ signal that has other observables).
 
 from __future__ import annotations
 
-from collections.abc import Generator, Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator, Mapping
 from contextlib import ExitStack
 from types import TracebackType
 
@@ -54,12 +54,16 @@ class ObsReader(Iterator[ObservationEpoch]):
     epochs are exhausted, on :meth:`close`, or on leaving a ``with`` block. ``stats`` counts what was
     skipped (``strict=True`` raises a DataError at the first bad record instead); ``events`` lists
     epoch-flag 2-5 events; ``header`` follows the header records such events carry. ``systems``
-    limits the output to some constellations (others are read past without decoding).
+    limits the output to some constellations (others are read past without decoding); ``signals``
+    (system -> signal codes such as ``"1C"``) to some signals of a system: of the others only the
+    carrier phase is decoded (what TDCP takes: each satellite's first carrier, whatever its
+    signal); a system not named keeps every observable.
     """
 
     def __init__(self, source: Source, role: ReceiverRole = ReceiverRole.REMOTE,
                  receiver_id: str = "", *, strict: bool = False,
-                 systems: Iterable[GnssSystem] | None = None) -> None:
+                 systems: Iterable[GnssSystem] | None = None,
+                 signals: Mapping[GnssSystem, Iterable[str]] | None = None) -> None:
         self.name = source_name(source)
         self._stack = ExitStack()
         try:
@@ -72,7 +76,8 @@ class ObsReader(Iterator[ObservationEpoch]):
         self.header = header
         self.stats = ReadStats(self.name, strict=strict)
         letters = None if systems is None else frozenset(s.rinex_letter for s in systems)
-        self._ctx = ObsContext(header, HeaderParser(header), self.stats, role, receiver_id, letters)
+        wanted = None if signals is None else {s.rinex_letter: frozenset(v) for s, v in signals.items()}
+        self._ctx = ObsContext(header, HeaderParser(header), self.stats, role, receiver_id, letters, wanted)
         self.events: list[ObsEvent] = self._ctx.events
         self._cursor = LineCursor(body, n_lines)
         self._epochs: Generator[ObservationEpoch, None, None] | None = None
@@ -113,10 +118,11 @@ class ObsReader(Iterator[ObservationEpoch]):
 
 
 def read_obs(source: Source, role: ReceiverRole = ReceiverRole.REMOTE, receiver_id: str = "", *,
-             strict: bool = False, systems: Iterable[GnssSystem] | None = None) -> ObsReader:
+             strict: bool = False, systems: Iterable[GnssSystem] | None = None,
+             signals: Mapping[GnssSystem, Iterable[str]] | None = None) -> ObsReader:
     """Stream the epochs of a RINEX 2.11/3.x observation file (plain or compressed) or byte stream.
 
     Returns an :class:`ObsReader` (an iterator of :class:`ObservationEpoch`; see its ``header``,
     ``stats`` and ``events``).
     """
-    return ObsReader(source, role, receiver_id, strict=strict, systems=systems)
+    return ObsReader(source, role, receiver_id, strict=strict, systems=systems, signals=signals)

@@ -37,9 +37,11 @@ class Column:
 
 
 class SystemLayout:
-    """The observation columns of one system, from the header."""
+    """The observation columns of one system, from the header; with ``signals`` only the
+    columns of those signals and the carrier phases of every signal (the others are read past
+    without decoding)."""
 
-    def __init__(self, header: RinexHeader, letter: str) -> None:
+    def __init__(self, header: RinexHeader, letter: str, signals: frozenset[str] | None = None) -> None:
         self.letter = letter
         self.system = GnssSystem.from_rinex_letter(letter)
         codes = header.obs_types.get(letter, [])
@@ -48,6 +50,7 @@ class SystemLayout:
             Column(i, code[0], code[1:], _ATTRIBUTE[code[0]], header.scale_factor(letter, code))
             for i, code in enumerate(codes)
             if code is not None and code[0] in OBSERVABLE_TYPES
+            and (signals is None or code[1:] in signals or code[0] == "L")
         ]
         self.glonass_k = header.glonass_k
         self.rinex3 = header.is_rinex3
@@ -119,13 +122,15 @@ class ObsContext:
     """State shared by the RINEX 2 and 3 body readers: header, layouts, counters, output tags."""
 
     def __init__(self, header: RinexHeader, parser: HeaderParser, stats: ReadStats,
-                 role: ReceiverRole, receiver_id: str, systems: frozenset[str] | None) -> None:
+                 role: ReceiverRole, receiver_id: str, systems: frozenset[str] | None,
+                 signals: dict[str, frozenset[str]] | None = None) -> None:
         self.header = header
         self.parser = parser
         self.stats = stats
         self.role = role
         self.receiver_id = receiver_id
         self.systems = systems
+        self.signals = signals or {}          # letter -> the only signals decoded (absent: all)
         self.events: list[ObsEvent] = []
         self.layouts: dict[str, SystemLayout] = {}
         self.rebuild()
@@ -135,7 +140,7 @@ class ObsContext:
         self.layouts = {}
         for letter in self.header.obs_types:
             try:
-                self.layouts[letter] = SystemLayout(self.header, letter)
+                self.layouts[letter] = SystemLayout(self.header, letter, self.signals.get(letter))
             except ValueError:
                 self.stats.skip("observation types of an unknown system", self.header.end_line,
                                 repr(letter))

@@ -10,7 +10,7 @@ import pytest
 
 from insgps_ros.io import gnss_files
 from insgps_ros.io.rinex import read_nav_file, read_obs, read_obs_header
-from insgps_ros.nav.gnss.types import GPS_L1_HZ, GnssSystem, ReceiverRole
+from insgps_ros.nav.gnss.types import GPS_L1_HZ, GnssSystem, ReceiverRole, SignalObservation
 from insgps_ros.nav.gpstime import from_week_tow
 
 
@@ -58,6 +58,38 @@ def test_gps_only_filter_and_loader(pair: Path) -> None:
     assert [e.gps_ns for e in loaded] == [e.gps_ns for e in epochs]
     pos = gnss_files.load_station_position(pair / "rover.obs")
     assert pos is not None and np.linalg.norm(pos) == pytest.approx(6.371e6, rel=2e-3)
+
+
+def _carrier(x: SignalObservation) -> tuple[float, bool, bool, float]:
+    return x.carrier_phase_cycles, x.cycle_slip, x.half_cycle_resolved, x.frequency_hz
+
+
+def test_signal_filter_decodes_the_signals_asked_for_and_every_carrier(pair: Path) -> None:
+    """``signals``: the observables of those signals exactly as a full read gives them; of the
+    other signals only the carrier phase (and its flags); a system not named keeps everything."""
+    systems = [GnssSystem.GPS, GnssSystem.BEIDOU, GnssSystem.GALILEO]
+    wanted = {GnssSystem.GPS: {"1C"}, GnssSystem.BEIDOU: {"2I", "6I"}}
+    full = list(read_obs(pair / "rover.obs", systems=systems))
+    some = list(gnss_files.load_observation_epochs(pair / "rover.obs", ReceiverRole.REMOTE, "", systems,
+                                                   wanted))
+    assert [e.gps_ns for e in some] == [e.gps_ns for e in full]
+    kept = carriers_only = 0
+    for a, b in zip(full, some, strict=True):
+        by_key = {(o.system, o.prn, o.signal): o for o in b.observations}
+        for o in a.observations:
+            got = by_key.pop((o.system, o.prn, o.signal), None)
+            if o.signal in wanted.get(o.system, {o.signal}):
+                assert got == o
+                kept += 1
+            elif math.isfinite(o.carrier_phase_cycles):
+                assert got is not None and math.isnan(got.pseudorange_m) and math.isnan(got.doppler_hz)
+                assert math.isnan(got.cn0_dbhz)
+                assert _carrier(got) == _carrier(o)
+                carriers_only += 1
+            else:
+                assert got is None
+        assert not by_key
+    assert kept > 20_000 and carriers_only > 10_000
 
 
 def test_nav(pair: Path) -> None:
