@@ -24,7 +24,6 @@ from typing import Any
 from insgps_ros.nodes.domains import lease_domain
 
 DURATION_S = 150.0
-SETTLE_S = 30.0
 
 
 def run() -> dict[str, Any]:
@@ -58,7 +57,7 @@ def run() -> dict[str, Any]:
         t1 = time.perf_counter()
         res = replay(bag, config_dir=run_dir / "config")
         replay_s = time.perf_counter() - t1
-        start = int(live.gps_ns[0]) + round(SETTLE_S * NS_PER_S)
+        start = int(live.gps_ns[0]) + round(sim.report_settle_s * NS_PER_S)   # as insgps run reports it
         end = min(int(live.gps_ns[-1]), int(res.forward.gps_ns[-1]),
                   traj.start_gps_ns + round(traj.duration_s * NS_PER_S))
         tables: dict[str, Any] = {}
@@ -105,7 +104,7 @@ def run() -> dict[str, Any]:
         return {"duration_s": DURATION_S, "run_wall_s": round(run_s, 1), "bag_mb": round(size, 1),
                 "bag_topics": {k: v for k, v in sorted(data.counts.items())},
                 "replay_wall_s": round(replay_s, 1), "replay_notes": res.notes, "mode": res.mode,
-                "settle_s": SETTLE_S, "tables": tables,
+                "settle_s": sim.report_settle_s, "tables": tables,
                 "live_corrections_vs_offline_forward": live_vs_offline, "start_of_run": start_of_run,
                 "forward_rows_compared": int(np.count_nonzero((res.forward.gps_ns >= start)
                                                               & (res.forward.gps_ns <= end)))}

@@ -20,6 +20,8 @@ simulation:
     pps_outages_s: [120.0, 60.0]       # (start, duration) pairs: 60 s of holdover two minutes in
     pps_doubled_every_s: 0
     imu_power_on_before_start_s: 1800.0   # the thesis warmed the MotionPak up 30 min first
+    report_settle_s: 30.0              # s; the error table after the run skips this first span of the
+                                       # real-time outputs (initialization, alignment); < the drive
     epoch_gps_ns: 0                    # set by insgps run in the run folder's copy
     start_monotonic_ns: 0              # set by insgps run in the run folder's copy
     config_dir: ""                     # set by insgps run in the run folder's copy

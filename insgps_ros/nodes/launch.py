@@ -691,9 +691,12 @@ def report(sim_file: Path, bag: Path | None, monitor: StatusMonitor) -> str:
         lines.append("navigation: no real-time output (the filter did not initialize)")
         return "\n".join(lines)
     sol = ev.solution_of(data.ins_t, data.ins_pos, data.ins_vel, data.ins_q, data.ins_cov, data.ins_mode)
-    nav = ev.navigation_report(drive.trajectory, sol, settle_s=30.0)
+    nav = ev.navigation_report(drive.trajectory, sol, settle_s=sim.report_settle_s)
     tab = nav.table
-    lines.append(f"navigation (real-time INS, 64 Hz, {nav.epochs} outputs after 30 s): mean / RMS / max")
+    lines.append(
+        f"navigation (real-time INS, 64 Hz, {nav.epochs} outputs after {sim.report_settle_s:g} s): "
+        "mean / RMS / max"
+    )
     for label, mean, rms, mx in (
         ("position N E U (m)", tab.pos_mean, tab.pos_rms, tab.pos_max),
         ("velocity E N U (m/s)", tab.vel_mean, tab.vel_rms, None),

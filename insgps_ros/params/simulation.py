@@ -64,6 +64,15 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("pps_outages_s", list, "s", "PPS outages as (start, duration) pairs after the epoch", 0.0),
     ParamSpec("pps_doubled_every_s", int, "s", "an extra (doubled) edge every n-th second (0: none)", 0),
     ParamSpec("imu_power_on_before_start_s", float, "s", "MotionPak warm-up before the drive starts", 0.0),
+    ParamSpec(
+        "report_settle_s",
+        float,
+        "s",
+        "the error table after the run leaves out the real-time outputs of this first span "
+        "(initialization, alignment); shorter than the drive",
+        0.0,
+        3600.0,
+    ),
     ParamSpec("epoch_gps_ns", int, "ns", "GPS time of the simulation start (set by insgps run)", 0),
     ParamSpec("start_monotonic_ns", int, "ns", "host CLOCK_MONOTONIC at the start (set by insgps run)", 0),
     ParamSpec("config_dir", str, "", "the run's config folder (set by insgps run; '': the shipped config)"),
@@ -81,6 +90,7 @@ class SimulationSettings:
     oscillator: OscillatorSettings
     pps_faults: PpsFaults
     imu_power_on_before_start_s: float
+    report_settle_s: float
     epoch_gps_ns: int
     start_monotonic_ns: int
     config_dir: Path | None
@@ -112,6 +122,13 @@ def build(p: Params) -> SimulationSettings:
     faults = PpsFaults(tuple(zip(outages[::2], outages[1::2], strict=True)), p.integer("pps_doubled_every_s"))
     nav = Path(p.text("nav_file")) if p.text("nav_file") else DEFAULT_NAV
     e, n, u = p.numbers("vehicle_start_offset_enu_m")
+    settle_s, drive_s = p.number("report_settle_s"), p.number("drive_minutes") * 60.0
+    if settle_s >= drive_s:
+        raise p.error(
+            "report_settle_s",
+            f"value {settle_s:g} not allowed; shorter than the drive (drive_minutes "
+            f"{p.number('drive_minutes'):g} = {drive_s:g} s), else the error table has no output to compare",
+        )
     return SimulationSettings(
         nav,
         p.number("start_tow_s"),
@@ -122,6 +139,7 @@ def build(p: Params) -> SimulationSettings:
         oscillator,
         faults,
         p.number("imu_power_on_before_start_s"),
+        settle_s,
         p.integer("epoch_gps_ns"),
         p.integer("start_monotonic_ns"),
         Path(p.text("config_dir")) if p.text("config_dir") else None,
