@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy import stats
 
 from insgps_ros.nav import earth
 from insgps_ros.nav.attitude import (
@@ -166,6 +165,8 @@ def nees(sol: Solution, err: Errors, interval_ns: int = NS_PER_S) -> Consistency
     eps = err.eps_e[on]
     p = sol.p_nav[where]
     values = np.einsum("ni,ni->n", eps, np.linalg.solve(p, eps[:, :, None])[:, :, 0])
+    # here only: its import costs ~0.5 s, and insgps process without a reference has no NEES
+    from scipy import stats
     lo, hi = float(stats.chi2.ppf(0.025, 9)), float(stats.chi2.ppf(0.975, 9))
     blocks = {}
     lo3, hi3 = float(stats.chi2.ppf(0.025, 3)), float(stats.chi2.ppf(0.975, 3))

@@ -3,8 +3,10 @@
 Chain, per channel of the seven (gyro x y z, accel x y z, temperature; the RawImuBlock order):
 
 1. Low-pass (§3.2.1): third-order Butterworth at 640 Hz, as second-order sections
-   (scipy.signal.butter + sosfilt; the filter state ``zi`` is carried across blocks, and the first
-   sample initializes it to the steady state of a constant input, so there is no start transient).
+   (scipy.signal.butter + sosfilt, bit for bit, by :mod:`insgps_ros.nav.imu.iir`, which spares
+   the process the 0.8-1 s import of scipy.signal; the filter state ``zi`` is carried across
+   blocks, and the first sample initializes it to the steady state of a constant input, so there
+   is no start transient).
 2. Average of 10 consecutive filtered samples -> 64 Hz (§3.2.1). Groups start at the first sample
    fed. The sum runs in a fixed order over the buffered samples, so the output is bitwise the same
    whether the input comes sample by sample or in blocks of any size (tested).
@@ -42,10 +44,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gpstime import NS_PER_S
+from insgps_ros.nav.imu import iir
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -76,8 +78,7 @@ class LowpassDesign:
     @functools.cached_property
     def sos(self) -> FloatArray:
         # cached: butter() costs ~2 ms, and end_offset_ns (every compensated block) goes through it
-        return np.asarray(signal.butter(self.order, self.cutoff_hz, btype="low", fs=self.sample_rate_hz,
-                                        output="sos"), dtype=np.float64)
+        return iir.butter_lowpass_sos(self.order, self.cutoff_hz, self.sample_rate_hz)
 
     @property
     def sample_period_ns(self) -> int:
@@ -143,7 +144,7 @@ class LowpassAverager:
         self.design = design
         self.tolerance_ns = int(tolerance_ns)
         self._sos = design.sos
-        self._zi_unit = signal.sosfilt_zi(self._sos)  # (sections, 2) for a unit step
+        self._zi_unit = iir.sosfilt_zi(self._sos)  # (sections, 2) for a unit step
         self._end_offset_ns = design.end_offset_ns  # a property that evaluates the filter's delay
         self.reset()
 
@@ -177,7 +178,8 @@ class LowpassAverager:
                 raise NavError(f"low-pass: gap in the samples: expected GPS ns {self._next_ns}, got "
                                f"{first_gps_ns} ({(first_gps_ns - self._next_ns) / period:+.2f} samples)")
             first_gps_ns = self._next_ns  # keep the nominal grid; jitter within tolerance is ignored
-        y, self._zi = signal.sosfilt(self._sos, x, axis=0, zi=self._zi)
+        assert self._zi is not None      # set by the first block
+        y, self._zi = iir.sosfilt(self._sos, x, self._zi)
         self._next_ns = first_gps_ns + len(x) * period
         buf = np.concatenate([self._pending, y]) if len(self._pending) else y
         n_avg = self.design.average
@@ -367,6 +369,8 @@ def frequency_response(design: LowpassDesign, freq_hz: FloatArray) -> FloatArray
     The average of N samples has |sin(N pi f / fs) / (N sin(pi f / fs))|; a tone at f appears at the
     64 Hz output, aliased, with this amplitude factor.
     """
+    from scipy import signal  # here only: its import costs 0.8-1 s (insgps_ros.nav.imu.iir)
+
     f = np.asarray(freq_hz, dtype=np.float64)
     _, h = signal.sosfreqz(design.sos, worN=f, fs=design.sample_rate_hz)
     n = design.average

@@ -34,15 +34,19 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gpstime import NS_PER_S
 from insgps_ros.nav.imu.compensation import NUM_CHANNELS, ChannelCalibration, error_matrix
-from insgps_ros.nav.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    # annotations only: params.imu_sampler imports DaqConfig from here on every command's path, and
+    # nav.trajectory (scipy.integrate/interpolate) and scipy.signal cost ~1 s to import
+    from insgps_ros.nav.trajectory import Trajectory
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -188,6 +192,8 @@ class MotionPakSimulator:
             return np.zeros((len(dt), 3)), state
         a = float(np.exp(-float(np.median(dt)) / self.model.bias_gm_time_constant_s))
         drive = w * sigma * np.sqrt(1.0 - a * a)
+        from scipy import signal  # the simulator only (module imports)
+
         out, _ = signal.lfilter([1.0], [1.0, -a], drive, axis=0, zi=(a * state)[None, :])
         return np.asarray(out, dtype=np.float64), np.asarray(out[-1], dtype=np.float64).copy()
 
