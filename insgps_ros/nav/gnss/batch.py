@@ -25,10 +25,11 @@ from insgps_ros.nav import earth
 from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.gnss import glonass
 from insgps_ros.nav.gnss.ephemeris import (
+    _GEO_VELOCITY_STEP_NS,
+    BDS_GEO_TILT_RAD,
     GPS_OMEGA_E_RADPS,
     HALF_WEEK_S,
     ORBIT_CONSTANTS,
-    satellite_state,
 )
 from insgps_ros.nav.gnss.propagation import (
     _NMF_DOY_PHASE,
@@ -105,15 +106,16 @@ class OrbitArrays:
 
     @classmethod
     def from_ephemerides(cls, ephemerides: Sequence[Ephemeris]) -> OrbitArrays:
-        rows = np.array([_orbit_row(e) for e in ephemerides], dtype=np.float64)
+        entries = [_orbit_entry(e) for e in ephemerides]
+        rows = np.array([e[0] for e in entries], dtype=np.float64)
         rows = rows.reshape(-1, len(_ORBIT_FIELDS) + 3)
         cols = {name: rows[:, i] for i, name in enumerate((*_ORBIT_FIELDS, "mu", "omega_e", "rel_f"))}
-        return cls(toe_ns=np.array([e.toe_gps_ns for e in ephemerides], dtype=np.int64),
-                   toc_ns=np.array([e.toc_gps_ns for e in ephemerides], dtype=np.int64),
-                   geo=tuple((i, e) for i, e in enumerate(ephemerides)
-                             if isinstance(e, GpsEphemeris) and e.beidou_geo),
-                   glonass=tuple((i, e) for i, e in enumerate(ephemerides)
-                                 if isinstance(e, GlonassEphemeris)),
+        return cls(toe_ns=np.array([e[1] for e in entries], dtype=np.int64),
+                   toc_ns=np.array([e[2] for e in entries], dtype=np.int64),
+                   geo=tuple((i, e) for i, (e, entry) in enumerate(zip(ephemerides, entries, strict=True))
+                             if entry[3] == _GEO and isinstance(e, GpsEphemeris)),
+                   glonass=tuple((i, e) for i, (e, entry) in enumerate(zip(ephemerides, entries, strict=True))
+                                 if entry[3] == _GLONASS and isinstance(e, GlonassEphemeris)),
                    **cols)
 
 
@@ -125,7 +127,11 @@ _ORBIT_FIELDS = {
     "crc": "crc_m", "crs": "crs_m", "cic": "cic_rad", "cis": "cis_rad", "af0": "af0_s", "af1": "af1_sps",
     "af2": "af2_sps2", "tgd": "tgd_s", "ura_m": "ura_m",
 }
-_ROW_CACHE: dict[int, tuple[GpsEphemeris, list[float]]] = {}
+# what OrbitArrays takes of one data set: (Kepler row, toe ns, toc ns, kind), cached by identity
+# (a data set is used every epoch; toe/toc in GPS ns cost ~2 us each to derive)
+_OrbitEntry = tuple[list[float], int, int, int]
+_KEPLER, _GEO, _GLONASS = 0, 1, 2
+_ROW_CACHE: dict[int, tuple[Ephemeris, _OrbitEntry]] = {}
 _ROW_CACHE_SIZE = 8192
 
 
@@ -134,22 +140,29 @@ _PLACEHOLDER_ROW = [0.0] * len(_ORBIT_FIELDS) + list(ORBIT_CONSTANTS["G"])
 _PLACEHOLDER_ROW[list(_ORBIT_FIELDS).index("sqrt_a")] = 5_000.0
 
 
-def _orbit_row(eph: Ephemeris) -> list[float]:
-    """The ephemeris as one row of :class:`OrbitArrays` (cached: a data set is used every epoch)."""
-    if isinstance(eph, GlonassEphemeris):
-        return _PLACEHOLDER_ROW
+def _orbit_entry(eph: Ephemeris) -> _OrbitEntry:
+    """The ephemeris as one row of :class:`OrbitArrays`, its toe and toc and its kind (cached)."""
     hit = _ROW_CACHE.get(id(eph))
     if hit is not None and hit[0] is eph:
         return hit[1]
+    entry: _OrbitEntry
+    if isinstance(eph, GlonassEphemeris):
+        entry = (_PLACEHOLDER_ROW, eph.toe_gps_ns, eph.toc_gps_ns, _GLONASS)
+    else:
+        entry = (_orbit_row(eph), eph.toe_gps_ns, eph.toc_gps_ns, _GEO if eph.beidou_geo else _KEPLER)
+    if len(_ROW_CACHE) >= _ROW_CACHE_SIZE:
+        _ROW_CACHE.clear()
+    _ROW_CACHE[id(eph)] = (eph, entry)
+    return entry
+
+
+def _orbit_row(eph: GpsEphemeris) -> list[float]:
+    """The ephemeris as one row of :class:`OrbitArrays`."""
     if eph.sqrt_a_sqrtm <= 0.0 or not 0.0 <= eph.eccentricity < 1.0:
         raise NavError(f"{eph.sat_id} toe {eph.toe_s}: invalid orbit sqrtA={eph.sqrt_a_sqrtm!r} "
                        f"e={eph.eccentricity!r}")
-    row = [float(getattr(eph, attr)) for attr in _ORBIT_FIELDS.values()]
-    row += ORBIT_CONSTANTS[eph.system.rinex_letter]
-    if len(_ROW_CACHE) >= _ROW_CACHE_SIZE:
-        _ROW_CACHE.clear()
-    _ROW_CACHE[id(eph)] = (eph, row)
-    return row
+    return [float(getattr(eph, attr)) for attr in _ORBIT_FIELDS.values()] + list(
+        ORBIT_CONSTANTS[eph.system.rinex_letter])
 
 
 def solve_kepler(mean_anomaly_rad: FloatArray, eccentricity: FloatArray,
@@ -253,14 +266,71 @@ def satellite_states(orb: OrbitArrays, gps_ns: IntArray, *, apply_tgd: bool = Tr
         yp_dot * sin_i + yp * cos_i * i_dot,
     ], axis=1)
     clock, drift = _clock(orb, gps_ns, ek, e_dot, apply_tgd)
-    for row, eph in orb.geo:           # few satellites, own rotation: the reference function
-        geo = satellite_state(eph, int(gps_ns[row]), apply_tgd=apply_tgd)
-        pos[row], vel[row] = geo.pos_e, geo.vel_e
+    if orb.geo:
+        geo_rows = np.array([row for row, _ in orb.geo], dtype=np.intp)
+        pos[geo_rows], vel[geo_rows] = beidou_geo_states([eph for _, eph in orb.geo], gps_ns[geo_rows])
     for row, geph in orb.glonass:
         state = glonass.glonass_state(geph, int(gps_ns[row]))
         pos[row], vel[row] = state.pos_e, state.vel_e
         clock[row], drift[row] = state.clock_bias_s, state.clock_drift_sps
     return SatelliteStates(gps_ns, pos, vel, clock, drift)
+
+
+def beidou_geo_states(ephemerides: Sequence[GpsEphemeris], gps_ns: IntArray) -> tuple[FloatArray, FloatArray]:
+    """(positions (n, 3), velocities (n, 3)) of BeiDou GEO satellites, data set i at ``gps_ns[i]``:
+    :func:`ephemeris.beidou_geo_position` and the central difference of
+    :func:`ephemeris.satellite_state`, for every satellite and the three instants at once. The
+    same operations in the same order as the reference (the per-data-set constants and the
+    arctangent in scalar code, Kepler's equation iterated per element until its own step is below
+    the tolerance): bit-identical to it where numpy's sine and cosine are the C library's
+    (tests/nav/gnss/test_batch.py)."""
+    mu, omega_e, _ = ORBIT_CONSTANTS["C"]
+    m = len(ephemerides)
+    step_ns = _GEO_VELOCITY_STEP_NS
+    t = np.asarray(gps_ns, dtype=np.int64)
+    times = np.concatenate([t, t - step_ns, t + step_ns])
+    ephs = list(ephemerides) * 3
+
+    def col(attr: str) -> FloatArray:
+        return np.array([getattr(e, attr) for e in ephs], dtype=np.float64)
+
+    a_s = [e.sqrt_a_sqrtm ** 2 for e in ephemerides]
+    a = np.array(a_s * 3)
+    n = np.array([math.sqrt(mu / x**3) + e.delta_n_radps for x, e in zip(a_s, ephemerides, strict=True)] * 3)
+    e = col("eccentricity")
+    tk = _fold_half_week((times - np.array([x.toe_gps_ns for x in ephs], dtype=np.int64)) / NS_PER_S)
+    mean = col("m0_rad") + n * tk
+    ek = mean.copy()
+    active = np.arange(3 * m)
+    for _ in range(_KEPLER_MAX_ITER):
+        ea, ecc = ek[active], e[active]
+        step = (ea - ecc * np.sin(ea) - mean[active]) / (1.0 - ecc * np.cos(ea))
+        ek[active] = ea - step
+        active = active[np.abs(step) >= _KEPLER_TOL_RAD]
+        if not len(active):
+            break
+    else:
+        raise NavError(f"Kepler's equation did not converge (BeiDou GEO): M={mean!r} e={e!r}")
+    y_nu = np.sqrt(1.0 - e * e) * np.sin(ek)
+    x_nu = np.cos(ek) - e
+    nu = np.array([math.atan2(yv, xv) for yv, xv in zip(y_nu.tolist(), x_nu.tolist(), strict=True)])
+    phi = nu + col("omega_rad")
+    s2, c2 = np.sin(2.0 * phi), np.cos(2.0 * phi)
+    u = phi + col("cus_rad") * s2 + col("cuc_rad") * c2
+    r = a * (1.0 - e * np.cos(ek)) + col("crs_m") * s2 + col("crc_m") * c2
+    inc = col("i0_rad") + col("cis_rad") * s2 + col("cic_rad") * c2 + col("idot_radps") * tk
+    node = col("omega0_rad") + col("omega_dot_radps") * tk - omega_e * col("toe_s")
+    xp, yp = r * np.cos(u), r * np.sin(u)
+    xg = xp * np.cos(node) - yp * np.cos(inc) * np.sin(node)
+    yg = xp * np.sin(node) + yp * np.cos(inc) * np.cos(node)
+    zg = yp * np.sin(inc)
+    sin_f, cos_f = np.sin(omega_e * tk), np.cos(omega_e * tk)
+    sin_t, cos_t = math.sin(BDS_GEO_TILT_RAD), math.cos(BDS_GEO_TILT_RAD)
+    pos = np.stack([xg * cos_f + yg * sin_f * cos_t + zg * sin_f * sin_t,
+                    -xg * sin_f + yg * cos_f * cos_t + zg * cos_f * sin_t,
+                    -yg * sin_t + zg * cos_t], axis=1)
+    vel = (pos[2 * m:] - pos[m:2 * m]) / (2 * step_ns / NS_PER_S)
+    return pos[:m], vel
 
 
 def transmission_times(orb: OrbitArrays, satellite_time_ns: IntArray) -> tuple[IntArray, FloatArray]:

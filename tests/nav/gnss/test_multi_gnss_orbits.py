@@ -79,6 +79,29 @@ def test_fast_path_equals_reference_for_every_system() -> None:
         assert states.clock_bias_s[i] == pytest.approx(ref.clock_bias_s, abs=1e-17)
 
 
+def test_vectorized_beidou_geo_is_the_reference_bit_for_bit() -> None:
+    """batch.beidou_geo_states (all GEO satellites and instants at once) against the scalar
+    reference: the same operations in the same order, so the same doubles (where numpy's sin/cos
+    are the C library's, as on the machines this project runs on) and at worst ULPs apart."""
+    geo = [e for e in _nav().all_ephemerides if isinstance(e, GpsEphemeris) and e.beidou_geo]
+    assert len(geo) >= 5
+    rng = np.random.default_rng(3)
+    x = np.linspace(-7.0, 7.0, 1001)
+    libm = np.sin(x).tolist() == [math.sin(v) for v in x] and np.cos(x).tolist() == [math.cos(v) for v in x]
+    for _ in range(20):
+        t = np.array([e.toe_gps_ns for e in geo], dtype=np.int64) + rng.integers(-7_200_000_000_000,
+                                                                                 7_200_000_000_000, len(geo))
+        pos, vel = batch.beidou_geo_states(geo, t)
+        for i, eph in enumerate(geo):
+            ref = satellite_state(eph, int(t[i]))
+            if libm:
+                assert pos[i].tolist() == ref.pos_e.tolist() and vel[i].tolist() == ref.vel_e.tolist()
+            np.testing.assert_allclose(pos[i], ref.pos_e, rtol=0, atol=1e-7)
+            np.testing.assert_allclose(vel[i], ref.vel_e, rtol=0, atol=1e-4)
+        states = batch.satellite_states(batch.OrbitArrays.from_ephemerides(geo), t)
+        assert states.pos_e.tolist() == pos.tolist() and states.vel_e.tolist() == vel.tolist()
+
+
 @pytest.mark.parametrize(("system", "signal"), [(GnssSystem.GALILEO, "1C"), (GnssSystem.BEIDOU, "2I")])
 def test_orbits_clocks_and_time_scale_against_real_pseudoranges(system: GnssSystem, signal: str) -> None:
     """At the surveyed rover position, pseudorange minus the modelled range, satellite clock,
