@@ -223,7 +223,12 @@ def _roll_back_hot_journal(path: Path, bag: Bag) -> bool:
     them and can read a half-written page ("database disk image is malformed"). An ordinary sqlite
     open rolls the journal back (replays the WAL) to the last commit, as any ROS 2 tool's open would;
     it changes the file in place (a writer still running holds its lock: sqlite leaves its journal
-    alone), and the bag's notes say so. True when there was such a file."""
+    alone), and the bag's notes say so. True when it was rolled back.
+
+    The first read lock does it (sqlite rolls a hot journal back before it reads; the last
+    connection's close checkpoints a WAL), so one read of the schema's first page suffices: no
+    whole-file check here; a page damaged otherwise is rosbags' open's "cannot read" (it counts the
+    messages of every topic)."""
     import sqlite3
 
     leftovers = [q for q in (Path(f"{path}-journal"), Path(f"{path}-wal")) if q.exists()]
@@ -232,7 +237,7 @@ def _roll_back_hot_journal(path: Path, bag: Bag) -> bool:
     try:
         conn = sqlite3.connect(path, timeout=_SQLITE_LOCK_WAIT_S)
         try:
-            check = conn.execute("PRAGMA quick_check").fetchone()
+            conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
         finally:
             conn.close()
     except sqlite3.OperationalError as err:
@@ -241,8 +246,11 @@ def _roll_back_hot_journal(path: Path, bag: Bag) -> bool:
         return False  # its writer is alive: the journal is not hot; rosbags reads the last commit
     except sqlite3.Error as err:
         raise BagError(f"{path}: cannot roll back its journal {leftovers[0].name}: {err}") from err
-    if not check or check[0] != "ok":
-        raise BagError(f"{path}: damaged after rolling back {leftovers[0].name}: {check}")
+    left = [q for q in leftovers if q.exists()]
+    if left:  # sqlite found it not hot: its magic not yet written, so the file holds the last commit
+        bag.notes.append(f"{path}: {left[0].name} left but not hot (its writer is alive, or was killed "
+                         "before it changed the file): read to its last commit")
+        return False
     bag.notes.append(f"{path}: not closed by its writer ({leftovers[0].name} left); opened with sqlite "
                      "first, which rolled back to its last commit what was not committed")
     return True

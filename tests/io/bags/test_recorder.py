@@ -144,17 +144,76 @@ def test_recorder_killed_leaves_a_bag_read_to_its_last_flush(tmp_path: Path, sto
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     assert not (bag / "metadata.yaml").exists()          # never closed
-    hot_journal = list(bag.rglob("*.db3-journal"))         # killed inside a transaction (most runs)
+    journal = list(bag.rglob("*.db3-journal"))             # killed inside a transaction (most runs)
     b = open_bag(bag)
     times = [m.log_time_ns for m in b.messages()]
     # 300+ messages were written at 10 ms log-time steps, flushed every 0.5 s of log time
     assert len(times) >= 250, b.notes
-    if hot_journal:  # rolled back before rosbags' immutable read (which ignored it: "malformed")
-        assert any("rolled back to its last commit what was not committed" in n for n in b.notes), b.notes
+    # Killed inside a commit (journal hot): rolled back before rosbags' immutable read (which ignored
+    # it: "malformed"), the journal gone. Killed before the transaction touched the file (its
+    # journal's header still zero, most kills): sqlite leaves it, nothing to roll back.
+    rolled = any("rolled back to its last commit what was not committed" in n for n in b.notes)
+    not_hot = any("left but not hot" in n for n in b.notes)
+    left = list(bag.rglob("*.db3-journal"))
+    assert (rolled, not_hot) == ((bool(journal and not left), bool(left)) if journal else (False, False)), \
+        (journal, left, b.notes)
     assert times == [T0_NS + i * 10_000_000 for i in range(len(times))]   # a gap-free prefix
     if storage == "mcap":
         assert b.notes and "not closed by its writer" in b.notes[0]
     assert b.deserialize(next(iter(b.messages()))).source == "pps"
+
+
+_HOT = """
+import os, signal, sqlite3, sys
+conn = sqlite3.connect(sys.argv[1])
+if sys.argv[2] == "live":  # a recorder between two commits: a few rows in sqlite's cache, a journal
+    conn.execute("INSERT INTO messages (topic_id, timestamp, data) SELECT topic_id, timestamp + 1, data "
+                 "FROM messages LIMIT 50")
+    print("open", flush=True)
+    sys.stdin.readline()                                     # alive, inside its transaction
+    sys.exit(0)
+conn.execute("UPDATE messages SET data = randomblob(300)")   # every page of the table changed, not committed
+conn.execute("INSERT INTO messages (topic_id, timestamp, data) "
+             "SELECT topic_id, timestamp + 1, randomblob(300) FROM messages")
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_hot_journal_is_rolled_back_to_the_last_commit(tmp_path: Path) -> None:
+    """A writer killed inside a transaction that had changed committed pages (deterministic, unlike
+    the kill above): rosbags' immutable open reads a half-written file ("malformed"); open_bag rolls
+    the journal back with one cheap sqlite read (reader._roll_back_hot_journal) and reads exactly
+    the committed messages. A live writer's journal is not hot: nothing rolled back, nothing noted."""
+    from sensor_msgs.msg import TimeReference
+
+    bag = tmp_path / "hot"
+    data = serialize_message(TimeReference(source="pps"))
+    with BagRecorder(bag, RecorderSettings(storage="sqlite3")) as rec:
+        for i in range(3000):
+            rec.write("/insgps/time/reference", "sensor_msgs/msg/TimeReference", data, T0_NS + i * 10_000_000)
+    db = next(bag.glob("*.db3"))
+    committed = [T0_NS + i * 10_000_000 for i in range(3000)]
+    live = subprocess.Popen([sys.executable, "-c", _HOT, str(db), "live"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert live.stdout is not None and live.stdout.readline().strip() == "open"
+        b = open_bag(bag)
+        assert [m.log_time_ns for m in b.messages()] == committed
+        assert not any("rolled back" in n for n in b.notes), b.notes
+        assert any("hot_0.db3-journal left but not hot" in n for n in b.notes), b.notes
+        assert Path(f"{db}-journal").exists()                 # the live writer's, left alone
+    finally:
+        live.communicate("\n", timeout=30)                   # it ends without committing
+    subprocess.run([sys.executable, "-c", _HOT, str(db), "kill"], check=False)
+    assert Path(f"{db}-journal").exists()
+    with pytest.raises(Exception, match="malformed"), Reader(db) as reader:   # rosbags alone
+        sum(1 for _ in reader.messages())
+    b = open_bag(bag)
+    assert [m.log_time_ns for m in b.messages()] == committed
+    assert b.deserialize(next(iter(b.messages()))).source == "pps"
+    assert any(f"{db}: not closed by its writer (hot_0.db3-journal left)" in n
+               and "rolled back to its last commit" in n for n in b.notes), b.notes
+    assert not Path(f"{db}-journal").exists()
 
 
 def test_refusals(tmp_path: Path) -> None:
