@@ -283,23 +283,18 @@ def beidou_geo_states(ephemerides: Sequence[GpsEphemeris], gps_ns: IntArray) -> 
     same operations in the same order as the reference (the per-data-set constants and the
     arctangent in scalar code, Kepler's equation iterated per element until its own step is below
     the tolerance): bit-identical to it where numpy's sine and cosine are the C library's
-    (tests/nav/gnss/test_batch.py)."""
-    mu, omega_e, _ = ORBIT_CONSTANTS["C"]
+    (tests/nav/gnss/test_multi_gnss_orbits.py)."""
+    _, omega_e, _ = ORBIT_CONSTANTS["C"]
     m = len(ephemerides)
     step_ns = _GEO_VELOCITY_STEP_NS
     t = np.asarray(gps_ns, dtype=np.int64)
     times = np.concatenate([t, t - step_ns, t + step_ns])
-    ephs = list(ephemerides) * 3
-
-    def col(attr: str) -> FloatArray:
-        return np.array([getattr(e, attr) for e in ephs], dtype=np.float64)
-
-    a_s = [e.sqrt_a_sqrtm ** 2 for e in ephemerides]
-    a = np.array(a_s * 3)
-    n = np.array([math.sqrt(mu / x**3) + e.delta_n_radps for x, e in zip(a_s, ephemerides, strict=True)] * 3)
-    e = col("eccentricity")
-    tk = _fold_half_week((times - np.array([x.toe_gps_ns for x in ephs], dtype=np.int64)) / NS_PER_S)
-    mean = col("m0_rad") + n * tk
+    consts = [_geo_constants(e) for e in ephemerides]
+    c = np.tile(np.array([k[0] for k in consts], dtype=np.float64).reshape(m, len(_GEO_FIELDS) + 2), (3, 1))
+    col = dict(zip((*_GEO_FIELDS, "a", "n"), c.T, strict=True))
+    a, n, e = col["a"], col["n"], col["eccentricity"]
+    tk = _fold_half_week((times - np.array([k[1] for k in consts] * 3, dtype=np.int64)) / NS_PER_S)
+    mean = col["m0_rad"] + n * tk
     ek = mean.copy()
     active = np.arange(3 * m)
     for _ in range(_KEPLER_MAX_ITER):
@@ -314,12 +309,12 @@ def beidou_geo_states(ephemerides: Sequence[GpsEphemeris], gps_ns: IntArray) -> 
     y_nu = np.sqrt(1.0 - e * e) * np.sin(ek)
     x_nu = np.cos(ek) - e
     nu = np.array([math.atan2(yv, xv) for yv, xv in zip(y_nu.tolist(), x_nu.tolist(), strict=True)])
-    phi = nu + col("omega_rad")
+    phi = nu + col["omega_rad"]
     s2, c2 = np.sin(2.0 * phi), np.cos(2.0 * phi)
-    u = phi + col("cus_rad") * s2 + col("cuc_rad") * c2
-    r = a * (1.0 - e * np.cos(ek)) + col("crs_m") * s2 + col("crc_m") * c2
-    inc = col("i0_rad") + col("cis_rad") * s2 + col("cic_rad") * c2 + col("idot_radps") * tk
-    node = col("omega0_rad") + col("omega_dot_radps") * tk - omega_e * col("toe_s")
+    u = phi + col["cus_rad"] * s2 + col["cuc_rad"] * c2
+    r = a * (1.0 - e * np.cos(ek)) + col["crs_m"] * s2 + col["crc_m"] * c2
+    inc = col["i0_rad"] + col["cis_rad"] * s2 + col["cic_rad"] * c2 + col["idot_radps"] * tk
+    node = col["omega0_rad"] + col["omega_dot_radps"] * tk - omega_e * col["toe_s"]
     xp, yp = r * np.cos(u), r * np.sin(u)
     xg = xp * np.cos(node) - yp * np.cos(inc) * np.sin(node)
     yg = xp * np.sin(node) + yp * np.cos(inc) * np.cos(node)
@@ -331,6 +326,27 @@ def beidou_geo_states(ephemerides: Sequence[GpsEphemeris], gps_ns: IntArray) -> 
                     -yg * sin_t + zg * cos_t], axis=1)
     vel = (pos[2 * m:] - pos[m:2 * m]) / (2 * step_ns / NS_PER_S)
     return pos[:m], vel
+
+
+_GEO_FIELDS = ("eccentricity", "m0_rad", "omega_rad", "cus_rad", "cuc_rad", "crs_m", "crc_m", "i0_rad", "cis_rad",
+               "cic_rad", "idot_radps", "omega0_rad", "omega_dot_radps", "toe_s")
+_GEO_CACHE: dict[int, tuple[GpsEphemeris, tuple[list[float], int]]] = {}
+
+
+def _geo_constants(eph: GpsEphemeris) -> tuple[list[float], int]:
+    """(the elements of _GEO_FIELDS, A, mean motion n as ephemeris.beidou_geo_position computes them;
+    toe in GPS ns) of a GEO data set, cached by identity."""
+    hit = _GEO_CACHE.get(id(eph))
+    if hit is not None and hit[0] is eph:
+        return hit[1]
+    mu, _, _ = ORBIT_CONSTANTS["C"]
+    a = eph.sqrt_a_sqrtm ** 2
+    value = ([float(getattr(eph, f)) for f in _GEO_FIELDS] + [a, math.sqrt(mu / a**3) + eph.delta_n_radps],
+             eph.toe_gps_ns)
+    if len(_GEO_CACHE) >= _ROW_CACHE_SIZE:
+        _GEO_CACHE.clear()
+    _GEO_CACHE[id(eph)] = (eph, value)
+    return value
 
 
 def transmission_times(orb: OrbitArrays, satellite_time_ns: IntArray) -> tuple[IntArray, FloatArray]:
