@@ -328,8 +328,8 @@ def beidou_geo_states(ephemerides: Sequence[GpsEphemeris], gps_ns: IntArray) -> 
     return pos[:m], vel
 
 
-_GEO_FIELDS = ("eccentricity", "m0_rad", "omega_rad", "cus_rad", "cuc_rad", "crs_m", "crc_m", "i0_rad", "cis_rad",
-               "cic_rad", "idot_radps", "omega0_rad", "omega_dot_radps", "toe_s")
+_GEO_FIELDS = ("eccentricity", "m0_rad", "omega_rad", "cus_rad", "cuc_rad", "crs_m", "crc_m", "i0_rad",
+               "cis_rad", "cic_rad", "idot_radps", "omega0_rad", "omega_dot_radps", "toe_s")
 _GEO_CACHE: dict[int, tuple[GpsEphemeris, tuple[list[float], int]]] = {}
 
 
