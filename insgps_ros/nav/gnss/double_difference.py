@@ -488,8 +488,35 @@ def _tropo(elevation_rad: FloatArray, pos_e: FloatArray, config: DdConfig,
     return delay, earth.dcm_e_l(lat, lon)[:, 2], rate
 
 
-def _usable(obs: SignalObservation | None) -> bool:
-    return obs is not None and math.isfinite(obs.pseudorange_m)
+class SignalIndex:
+    """One epoch's observations by (system, signal) and PRN, in one pass: what
+    :meth:`ObservationEpoch.signals` and :meth:`SystemSignal.choose` give, without a pass over
+    every observation for each system and preference (a duplicate PRN: the last one, as there)."""
+
+    __slots__ = ("_by_signal", "_ranged")
+
+    def __init__(self, epoch: ObservationEpoch) -> None:
+        by_signal: dict[tuple[GnssSystem, str], dict[int, SignalObservation]] = {}
+        ranged: set[tuple[GnssSystem, str]] = set()
+        isfinite = math.isfinite
+        for o in epoch.observations:
+            key = (o.system, o.signal)
+            mine = by_signal.get(key)
+            if mine is None:
+                mine = by_signal[key] = {}
+            mine[o.prn] = o
+            if isfinite(o.pseudorange_m):
+                ranged.add(key)
+        self._by_signal = by_signal
+        self._ranged = ranged
+
+    def signals(self, system: GnssSystem, signal: str) -> dict[int, SignalObservation]:
+        """:meth:`ObservationEpoch.signals` (do not modify the dictionary returned)."""
+        return self._by_signal.get((system, signal), {})
+
+    def has_pseudorange(self, system: GnssSystem, signal: str) -> bool:
+        """Some satellite of ``system`` has a pseudorange on ``signal``."""
+        return (system, signal) in self._ranged
 
 
 def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e: FloatArray,
@@ -511,18 +538,23 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     ephemerides = []
     rem: dict[str, SignalObservation] = {}
     mas: dict[str, SignalObservation] = {}
+    r_index, m_index = SignalIndex(pair.remote), SignalIndex(pair.master)
+    isfinite = math.isfinite
+    t_remote = pair.remote.gps_ns
+    lo, hi = batch.PSEUDORANGE_MIN_M, batch.PSEUDORANGE_MAX_M
+    n_missing = 0
     for sysig in config.systems():
-        signal = sysig.choose(pair.remote, pair.master)      # the same signal at both receivers
-        r_sig = pair.remote.signals(sysig.system, signal)
-        m_sig = pair.master.signals(sysig.system, signal)
-        for prn in sorted(set(r_sig) | set(m_sig)):
-            key = sat_key(sysig.system, prn)
+        system = sysig.system
+        signal = sysig.choose_in(r_index, m_index)          # the same signal at both receivers
+        r_sig = r_index.signals(system, signal)
+        m_sig = m_index.signals(system, signal)
+        for prn in sorted(r_sig.keys() | m_sig.keys()):
             r_obs, m_obs = r_sig.get(prn), m_sig.get(prn)
-            if not (_usable(r_obs) and _usable(m_obs)):
-                counts["not at both receivers"] += 1
+            if r_obs is None or m_obs is None or not (isfinite(r_obs.pseudorange_m)
+                                                      and isfinite(m_obs.pseudorange_m)):
+                n_missing += 1
                 continue
-            assert r_obs is not None and m_obs is not None
-            eph = store.select(prn, pair.remote.gps_ns, sysig.system, signal)
+            eph = store.select(prn, t_remote, system, signal)
             if eph is None:
                 counts["no valid ephemeris"] += 1
                 continue
@@ -530,14 +562,16 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
             if isinstance(eph, GlonassEphemeris):
                 signals.fill_glonass_frequency(r_obs, eph.frequency_channel)
                 signals.fill_glonass_frequency(m_obs, eph.frequency_channel)
-            if not (batch.pseudorange_plausible(r_obs.pseudorange_m)
-                    and batch.pseudorange_plausible(m_obs.pseudorange_m)):
-                counts["bad pseudorange"] += 1
-                log.debug("epoch %d: %s: pseudorange out of range", pair.remote.gps_ns, key)
+            key = sat_key(system, prn)
+            if not (lo < r_obs.pseudorange_m < hi and lo < m_obs.pseudorange_m < hi):
+                counts["bad pseudorange"] += 1          # batch.pseudorange_plausible (finite: above)
+                log.debug("epoch %d: %s: pseudorange out of range", t_remote, key)
                 continue
             keys.append(key)
             ephemerides.append(eph)
             rem[key], mas[key] = r_obs, m_obs
+    if n_missing:
+        counts["not at both receivers"] += n_missing
     remote_pos = np.asarray(remote_pos_e, dtype=np.float64)
     master_pos = np.asarray(master_pos_e, dtype=np.float64)
     # both receivers' transmissions in one batch: rows 0..n-1 remote, n..2n-1 master
@@ -556,9 +590,10 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
     above = np.flatnonzero(np.minimum(views[0].elevation_rad, views[1].elevation_rad)
                            >= config.elevation_mask_rad)
     counts["below elevation mask"] += len(keys) - len(above)
-    letters = [system_of(keys[i]) for i in above]
-    paired = np.array([i for i, letter in zip(above, letters, strict=True) if letters.count(letter) >= 2],
-                      dtype=np.intp)
+    letters = [keys[i][0] for i in above.tolist()]         # system_of
+    per_system = Counter(letters)
+    paired = np.array([i for i, letter in zip(above.tolist(), letters, strict=True)
+                       if per_system[letter] >= 2], dtype=np.intp)
     counts["alone in its system"] += len(above) - len(paired)
     remote_view, master_view = views[0].take(paired), views[1].take(paired)
     keys = [keys[i] for i in paired]
@@ -594,10 +629,14 @@ def form_double_differences(pair: EpochPair, store: EphemerisStore, master_pos_e
             rr_var[key] = float(rr_sigma2[i])
     # Per system, the reference must carry both observables when Doppler exists at all there.
     elevations: dict[str, float] = {}
-    for letter in dict.fromkeys(system_of(k) for k in keys):
-        with_rate = [k for k in keys if system_of(k) == letter and k in rr_sd]
-        candidates = with_rate if len(with_rate) >= 2 else [k for k in keys if system_of(k) == letter]
-        elevations.update({k: float(remote_view.elevation_rad[keys.index(k)]) for k in candidates})
+    remote_el = dict(zip(keys, remote_view.elevation_rad.tolist(), strict=True))
+    by_system: dict[str, list[str]] = {}
+    for k in keys:
+        by_system.setdefault(k[0], []).append(k)           # system_of
+    for mine in by_system.values():
+        with_rate = [k for k in mine if k in rr_sd]
+        candidates = with_rate if len(with_rate) >= 2 else mine
+        elevations.update({k: remote_el[k] for k in candidates})
     if selector is not None:
         refs = selector.choose(elevations)
     else:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -85,6 +86,19 @@ class SystemSignal:
                        for o in epoch.observations) for epoch in epochs):
                 return signal
         return self.signal
+
+    def choose_in(self, *indexes: SignalLookup) -> str:
+        """:meth:`choose` on epochs indexed by signal (``double_difference.SignalIndex``)."""
+        if not self.alternatives:
+            return self.signal
+        for signal in self.preferences:
+            if all(index.has_pseudorange(self.system, signal) for index in indexes):
+                return signal
+        return self.signal
+
+
+class SignalLookup(Protocol):
+    def has_pseudorange(self, system: GnssSystem, signal: str) -> bool: ...
 
 
 def sat_key(system: GnssSystem, prn: int) -> str:

@@ -213,3 +213,31 @@ def test_remote_faster_than_master_pairs_with_older_master_epochs() -> None:
         np.testing.assert_allclose(dd.pseudorange.values, dd.predict_pseudorange(pos)[0], atol=2e-3)
         assert dd.range_rate is not None
         np.testing.assert_allclose(dd.range_rate.values, dd.predict_range_rate(pos, vel)[0], atol=2e-4)
+
+
+def test_signal_index_gives_what_the_epoch_methods_give() -> None:
+    """SignalIndex (one pass over an epoch) against ObservationEpoch.signals and
+    SystemSignal.choose on real multi-band epochs, including a preference list whose first
+    signal one receiver lacks."""
+    from insgps_ros.io.rinex import read_obs
+    from insgps_ros.nav.gnss.double_difference import SignalIndex
+    from insgps_ros.nav.gnss.types import GnssSystem, SystemSignal
+
+    if not helpers.STATIC_PAIR.is_dir():
+        pytest.skip(f"real data folder {helpers.STATIC_PAIR} is absent")
+    epochs = [e for _, e in zip(range(20), read_obs(helpers.STATIC_PAIR / "rover.obs"), strict=False)]
+    stripped = dataclasses.replace(epochs[0],
+                                   observations=[o for o in epochs[0].observations if o.signal != "6I"])
+    choices = [SystemSignal(GnssSystem.BEIDOU, "6I", alternatives=("2I",)),
+               SystemSignal(GnssSystem.GALILEO, "5Q", alternatives=("1C",)),
+               SystemSignal(GnssSystem.GPS, "1C")]
+    seen = set()
+    for a, b in [(e, epochs[0]) for e in epochs] + [(epochs[1], stripped)]:
+        ia, ib = SignalIndex(a), SignalIndex(b)
+        for sysig in choices:
+            chosen = sysig.choose_in(ia, ib)
+            assert chosen == sysig.choose(a, b)
+            seen.add(chosen)
+            for signal in sysig.preferences:
+                assert ia.signals(sysig.system, signal) == a.signals(sysig.system, signal)
+    assert {"6I", "2I", "5Q", "1C"} <= seen
