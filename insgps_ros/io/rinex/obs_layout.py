@@ -15,6 +15,7 @@ An epoch flag 1 (power failure before this epoch) marks every carrier phase of t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from insgps_ros.io.rinex.codes import OBSERVABLE_TYPES, carrier_frequency_hz
@@ -25,6 +26,9 @@ from insgps_ros.nav.gnss.types import GnssSystem, ObservationEpoch, ReceiverRole
 FIELD_WIDTH = 16
 _VALUE_WIDTH = 14
 _ATTRIBUTE = {"C": "pseudorange_m", "L": "carrier_phase_cycles", "D": "doppler_hz", "S": "cn0_dbhz"}
+# the SignalObservation fields decode fills, in the order of its positional arguments after the signal
+_SLOTS = ("pseudorange_m", "carrier_phase_cycles", "doppler_hz", "cn0_dbhz")
+_NAN = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,9 +61,11 @@ class SystemLayout:
         self.wavelength_factors = header.wavelength_factors
         self.wavelength_factors_sat = header.wavelength_factors_sat
         self._freq: dict[tuple[str, int], float] = {}
-        # per column, what decode needs, looked up once (decode runs per satellite and epoch)
+        # per column, what decode needs, looked up once (decode runs per satellite and epoch):
+        # (field start, value end, signal, slot of the value in _SLOTS, scale, is phase, column)
         self._fields = [(col.index * FIELD_WIDTH, col.index * FIELD_WIDTH + _VALUE_WIDTH, col.signal,
-                         col.attribute, col.scale, col.type_letter == "L", col) for col in self.columns]
+                         _SLOTS.index(col.attribute), col.scale, col.type_letter == "L", col)
+                        for col in self.columns]
 
     def frequency_hz(self, signal: str, prn: int) -> float:
         key = (signal, prn)
@@ -71,9 +77,11 @@ class SystemLayout:
 
     def decode(self, prn: int, data: str, line_no: int, stats: ReadStats,
                power_failure: bool) -> list[SignalObservation]:
-        """One satellite's fields (concatenated, 16 characters each) -> its signals."""
-        signals: dict[str, SignalObservation] = {}
-        for start, end, signal, attribute, scale, is_phase, col in self._fields:
+        """One satellite's fields (concatenated, 16 characters each) -> its signals, in the order of
+        each signal's first readable field."""
+        values: dict[str, list[float]] = {}       # signal -> _SLOTS values
+        llis: dict[str, int] = {}                 # signal -> LLI of its carrier phase
+        for start, end, signal, slot, scale, is_phase, col in self._fields:
             text = data[start:end]
             if not text or text.isspace():
                 continue
@@ -83,18 +91,24 @@ class SystemLayout:
                 stats.skip("unreadable observation value", line_no,
                            f"{self.letter}{prn:02d} {col.type_letter}{signal} = {text.strip()!r}")
                 continue
-            obs = signals.get(signal)
-            if obs is None:
-                obs = signals[signal] = SignalObservation(
-                    system=self.system, prn=prn, signal=signal,
-                    frequency_hz=self.frequency_hz(signal, prn))
-            setattr(obs, attribute, value)
+            row = values.get(signal)
+            if row is None:
+                row = values[signal] = [_NAN, _NAN, _NAN, _NAN]
+            row[slot] = value
             if is_phase:
                 lli_char = data[end:end + 1]
-                lli = int(lli_char) if lli_char.isdigit() else 0
+                llis[signal] = int(lli_char) if lli_char.isdigit() else 0
+        out = []
+        system = self.system
+        for signal, (pr, phase, doppler, cn0) in values.items():
+            obs = SignalObservation(system, prn, signal, pr, phase, doppler, cn0, _NAN,
+                                    self.frequency_hz(signal, prn))
+            lli = llis.get(signal)
+            if lli is not None:
                 obs.cycle_slip = bool(lli & 1) or power_failure
                 obs.half_cycle_resolved = self._half_cycle_resolved(prn, signal, lli)
-        return list(signals.values())
+            out.append(obs)
+        return out
 
     def _half_cycle_resolved(self, prn: int, signal: str, lli: int) -> bool:
         if self.rinex3:
