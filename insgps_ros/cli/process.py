@@ -266,6 +266,9 @@ def run(args: argparse.Namespace) -> int:
                 None if args.master_position is None else np.array(args.master_position, dtype=np.float64)
             )
             gnss, master_note = load_gnss(args.remote, args.nav, args.master, master_pos, gnss_settings)
+            # one part: its passes are the last use of the observation epochs (freed before the
+            # smoother and the outputs); several parts read them again
+            gnss.release_after_passes = len(imu.parts) == 1
         headings = read_heading_csv(args.heading) if args.heading is not None else []
         reference = _load_reference(args.reference) if args.reference is not None else None
         args.out.mkdir(parents=True, exist_ok=True)

@@ -56,7 +56,7 @@ from insgps_ros.nav.filter import measurements as meas
 from insgps_ros.nav.filter import output
 from insgps_ros.nav.filter import process as pr
 from insgps_ros.nav.filter.engine import ImuRows
-from insgps_ros.nav.filter.kalman import UpdateResult
+from insgps_ros.nav.filter.kalman import UpdateResult, UpdateSummary
 from insgps_ros.nav.filter.output import Solution
 from insgps_ros.nav.filter.record import EpochRecord
 from insgps_ros.nav.gnss.ephemeris import EphemerisStore
@@ -94,7 +94,7 @@ class ReplayInputs:
 class ReplayResult:
     forward: Solution
     smoothed: Solution | None
-    results: list[UpdateResult]
+    results: list[UpdateResult | UpdateSummary]
     mode: str
     inputs: ReplayInputs
     notes: list[str]
@@ -361,7 +361,7 @@ def replay(bag_path: Path, config_dir: Path | None = None, lever_arm_b_m: FloatA
     inputs = read_inputs(bag, gnss_settings, mech, config_dir, master_pos_e, progress)
     forward: list[Solution] = []
     smoothed: list[Solution] = []
-    results: list[UpdateResult] = []
+    results: list[UpdateResult | UpdateSummary] = []
     epochs: list[EpochRecord] = []
     stats: Counter[str] = Counter()
     notes = list(inputs.notes)

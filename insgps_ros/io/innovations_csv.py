@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
-from insgps_ros.nav.filter.kalman import UpdateResult
+from insgps_ros.nav.filter.kalman import UpdateResult, UpdateSummary
 from insgps_ros.nav.gpstime import NS_PER_S, NS_PER_WEEK, from_week_tow
 
 COLUMNS = ("gps_week", "gps_tow_s", "kind", "label", "innovation", "sigma", "normalized", "unit")
@@ -44,7 +44,8 @@ class Innovations:
         return len(self.gps_ns)
 
 
-def write_innovations(path: Path, results: Iterable[UpdateResult], comments: Iterable[str] = ()) -> int:
+def write_innovations(path: Path, results: Iterable[UpdateResult | UpdateSummary],
+                      comments: Iterable[str] = ()) -> int:
     """Write atomically; returns the rows written."""
     n = 0
     with atomic_output(path) as fh:
@@ -56,8 +57,7 @@ def write_innovations(path: Path, results: Iterable[UpdateResult], comments: Ite
                 continue
             scale = 180.0 / math.pi if r.kind == "heading" else 1.0
             week, rem = divmod(int(r.gps_ns), NS_PER_WEEK)
-            sig = np.sqrt(np.maximum(np.diag(np.atleast_2d(r.s)), 0.0))
-            for lab, z, s, nz in zip(r.labels, r.z, sig, r.normalized, strict=True):
+            for lab, z, s, nz in zip(r.labels, r.z, r.sigma, r.normalized, strict=True):
                 fh.write(f"{week},{rem / NS_PER_S:.7f},{r.kind},{lab},{z * scale:.6g},{s * scale:.6g},"
                          f"{nz:.4f},{UNITS.get(r.kind, '')}\n")
                 n += 1

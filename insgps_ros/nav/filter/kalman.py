@@ -36,6 +36,7 @@ innovations and the normalized distance z^T S^-1 z are kept in the :class:`Updat
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,6 +118,60 @@ class UpdateResult:
     @property
     def accepted_rows(self) -> int:
         return len(self.z)
+
+    @property
+    def sigma(self) -> FloatArray:
+        """sqrt(S_ii) of the accepted rows (negative round-off clipped to 0)."""
+        out: FloatArray = np.sqrt(np.maximum(np.diag(np.atleast_2d(self.s)), 0.0))
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class UpdateSummary:
+    """What a post-mission run keeps of an :class:`UpdateResult` for every update: the accepted
+    rows' innovations, sigmas sqrt(S_ii) and normalized innovations (innovations.csv, the report,
+    the tests), the normalized distance and the rejections; not S, dx or the per-update objects.
+
+    ~0.5 kB per update against ~2 kB (S, five arrays, a dict per object, a string per label):
+    0.2 MB per minute of a 1 Hz DD run (2026-12-20). The three row arrays are one (3, rows) array;
+    the labels are interned (the same satellite pairs recur every epoch)."""
+
+    kind: str
+    gps_ns: int
+    labels: tuple[str, ...]
+    rows: FloatArray                    # (3, accepted rows): z, sigma, normalized
+    nis: float
+    rejected_sources: tuple[str, ...] = ()
+    rejected_rows: tuple[str, ...] = ()
+    offered_rows: int = 0
+
+    @classmethod
+    def of(cls, r: UpdateResult) -> UpdateSummary:
+        rows = np.empty((3, len(r.z)))
+        rows[0] = r.z
+        rows[1] = r.sigma
+        rows[2] = r.normalized
+        return cls(sys.intern(r.kind), r.gps_ns, tuple(sys.intern(x) for x in r.labels), rows, r.nis,
+                   tuple(r.rejected_sources), tuple(r.rejected_rows), r.offered_rows)
+
+    @property
+    def z(self) -> FloatArray:
+        out: FloatArray = self.rows[0]
+        return out
+
+    @property
+    def sigma(self) -> FloatArray:
+        out: FloatArray = self.rows[1]
+        return out
+
+    @property
+    def normalized(self) -> FloatArray:
+        out: FloatArray = self.rows[2]
+        return out
+
+    @property
+    def accepted_rows(self) -> int:
+        return int(self.rows.shape[1])
 
 
 def innovation_covariance(p: FloatArray, m: MeasurementSet, for_gate: bool = False) -> FloatArray:

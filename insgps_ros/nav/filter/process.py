@@ -55,7 +55,7 @@ from insgps_ros.nav.filter import output, smoother
 from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.config import SPEED_OF_LIGHT_MPS, FilterConfig
 from insgps_ros.nav.filter.engine import ImuRows, InsEngine, Steps, initial_covariance
-from insgps_ros.nav.filter.kalman import MeasurementSet, UpdateResult
+from insgps_ros.nav.filter.kalman import MeasurementSet, UpdateResult, UpdateSummary
 from insgps_ros.nav.filter.record import EpochRecord, ForwardRecord, splice
 from insgps_ros.nav.filter.yaw_gsf import GsfSettings, YawGsf
 from insgps_ros.nav.gnss.double_difference import (
@@ -113,6 +113,11 @@ class GnssInputs:
     remote: Sequence[ObservationEpoch] = ()
     master: Sequence[ObservationEpoch] | None = None
     master_pos_e: FloatArray | None = None
+    # the caller hands the observation epochs over: process() drops them (remote and master
+    # emptied) once the forward passes are done, so they are freed before the smoother and the
+    # outputs, where the run's memory peaks (insgps process, one IMU part: the epochs as Python
+    # objects are ~0.24 MB per minute of a 1 Hz DD run)
+    release_after_passes: bool = False
 
 
 @dataclass(frozen=True)
@@ -138,7 +143,7 @@ class ProcessOptions:
 class PassResult:
     record: ForwardRecord
     stats: Counter[str]
-    results: list[UpdateResult]
+    results: list[UpdateResult | UpdateSummary]    # every update (summaries post-mission)
     aligned_ns: int | None
     aligned_heading_rad: float
     aligned_sigma_rad: float
@@ -148,7 +153,11 @@ class PassResult:
     engine: InsEngine
     aligned_at_start: bool
     splice_at: tuple[int, int] | None = None   # (this pass's epoch, the first pass's epoch)
-    nis: list[tuple[int, str, float, int, int]] = field(default_factory=list)   # every update
+
+    @property
+    def nis(self) -> list[tuple[int, str, float, int, int]]:
+        """(GPS ns, kind, normalized distance, accepted rows, offered rows) of every update."""
+        return [(r.gps_ns, r.kind, r.nis, r.accepted_rows, r.offered_rows) for r in self.results]
 
 
 @dataclass
@@ -380,9 +389,10 @@ class ForwardPass:
         self.source = source
         self.progress = progress
         self.stats: Counter[str] = Counter()
-        # every update in full (diagnostics; the live filter trims it), and its normalized distance
-        self.results: list[UpdateResult] = []
-        self.nis: list[tuple[int, str, float, int, int]] = []   # (gps_ns, kind, nis, accepted, offered)
+        # every update (diagnostics; the live filter trims it): in full, or with ``summarize``
+        # (post-mission: process()) as an UpdateSummary, without S and dx (~0.5 kB against ~2 kB)
+        self.results: list[UpdateResult | UpdateSummary] = []
+        self.summarize = False
         self.record = self._new_record()
         self.engine: InsEngine | None = None
         self.aligned = False
@@ -525,7 +535,6 @@ class ForwardPass:
             self.engine,
             self.aligned_at_start,
             self.splice_at,
-            self.nis,
         )
 
     def _check_splice(self, t_ns: int, k: int) -> None:
@@ -844,8 +853,7 @@ class ForwardPass:
             track = self.gsf is not None or not self.aligned
             h_before = _heading_of_state(eng.state) if track else 0.0
             out = eng.update_many(sets)
-            self.results.extend(out)
-            self.nis.extend((r.gps_ns, r.kind, r.nis, r.accepted_rows, r.offered_rows) for r in out)
+            self.results.extend([UpdateSummary.of(r) for r in out] if self.summarize else out)
             if track and any(r.accepted_rows for r in out):
                 dh = float(wrap_pi(_heading_of_state(eng.state) - h_before))
                 self.heading_corrections += dh
@@ -1260,6 +1268,7 @@ def process(
     )
     first = ForwardPass(rows, gnss, fixes, headings, options, source, progress)
     first.stats = stats
+    first.summarize = True
     p1 = first.run()
     final = p1
     if options.second_pass and not p1.aligned_at_start and p1.aligned_ns is not None:
@@ -1273,11 +1282,16 @@ def process(
         opt2 = replace(options, use_gsf=False)
         second = ForwardPass(rows, gnss, fixes, headings, opt2, source, None)
         second.stats = stats2
+        second.summarize = True
         second.splice_target = p1
         final = second.run(start_heading=(h0, s0))
         stats["second pass from the aligned heading carried back"] = 1
     if source is not None:
         source.cache.clear()          # the prepared GNSS epochs were kept for the second pass only
+        if gnss is not None and gnss.release_after_passes:
+            source.pairs = []
+            gnss.remote = ()
+            gnss.master = None if gnss.master is None else ()
     if final.splice_at is not None:
         k2, k1 = final.splice_at
         spans = splice(final.record, p1.record, k2, k1)

@@ -50,7 +50,7 @@ from insgps_ros.nav.errors import NavError
 from insgps_ros.nav.filter import measurements as meas
 from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.engine import InsEngine
-from insgps_ros.nav.filter.kalman import UpdateResult
+from insgps_ros.nav.filter.kalman import UpdateResult, UpdateSummary
 from insgps_ros.nav.filter.process import (
     ForwardPass,
     GnssInputs,
@@ -91,7 +91,7 @@ class EpochResult:
     accel_bias_b: FloatArray
     mode: str                        # "ins-dgps", "ins-spp", "ins-free", "ins-align"
     num_sats: int
-    updates: tuple[UpdateResult, ...]
+    updates: tuple[UpdateResult | UpdateSummary, ...]
     dx: FloatArray                   # the correction applied at this epoch (prior minus posterior)
 
 

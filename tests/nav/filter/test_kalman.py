@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -135,3 +137,24 @@ def test_the_w_test_passes_clean_data_and_needs_three_sources() -> None:
     m, p = _undifferenced_set(2, {1: 150.0}, np.random.default_rng(0), w_test=True)
     res = kalman.update(p, m, 3.0, max_rejected=2)[2]
     assert res.accepted_rows == 2  # two sources with a common-mode clock: not identifiable, not guessed
+
+
+def test_the_summary_keeps_what_innovations_csv_and_the_report_read(tmp_path: Path) -> None:
+    """A post-mission run keeps UpdateSummary objects: the same innovations, sigmas, normalized
+    innovations, rejections and counts as the full result (and innovations.csv byte-identical)."""
+    from insgps_ros.io.innovations_csv import write_innovations
+
+    rng = np.random.default_rng(7)
+    m, p = _dd_set(8, {3: 50.0}, rng)
+    _, _, res = kalman.update(p, m, 3.0, max_rejected=2)
+    summary = kalman.UpdateSummary.of(res)
+    assert (summary.kind, summary.gps_ns, summary.labels, summary.nis) == (res.kind, res.gps_ns, res.labels,
+                                                                          res.nis)
+    assert np.array_equal(summary.z, res.z) and np.array_equal(summary.normalized, res.normalized)
+    assert np.array_equal(summary.sigma, np.sqrt(np.diag(res.s)))
+    assert summary.accepted_rows == res.accepted_rows == 6 and summary.offered_rows == res.offered_rows == 7
+    assert list(summary.rejected_sources) == res.rejected_sources == ["G03"]
+    assert list(summary.rejected_rows) == res.rejected_rows
+    write_innovations(tmp_path / "full.csv", [res])
+    write_innovations(tmp_path / "summary.csv", [summary])
+    assert (tmp_path / "full.csv").read_bytes() == (tmp_path / "summary.csv").read_bytes()

@@ -18,6 +18,7 @@ import pytest
 from insgps_ros.nav import earth
 from insgps_ros.nav.filter import evaluation as ev
 from insgps_ros.nav.filter import process as pr
+from insgps_ros.nav.filter.kalman import UpdateSummary
 from insgps_ros.nav.gpstime import NS_PER_S
 
 from . import helpers
@@ -135,7 +136,7 @@ def test_a_50_m_blunder_is_rejected_per_satellite(run: helpers.Run) -> None:
         for r in res.first.results
         if r.kind == "dd_pseudorange" and abs(r.gps_ns - _at(120.0)) < NS_PER_S // 2
     ]
-    assert len(hit) == 1 and hit[0].rejected_sources == [f"G{obs[2].prn:02d}"]
+    assert len(hit) == 1 and list(hit[0].rejected_sources) == [f"G{obs[2].prn:02d}"]
     assert hit[0].accepted_rows == hit[0].offered_rows - 1
     err = ev.errors(res.forward, run.reference)
     near = np.abs(err.gps_ns - _at(121.0)) < 2 * NS_PER_S
@@ -209,3 +210,22 @@ def test_loosely_coupled_mode(run: helpers.Run) -> None:
     assert np.all(tab.pos_rms < 0.3) and np.all(tab.vel_rms < 0.03) and np.all(tab.att_rms < 0.1), tab
     lat, _, _ = earth.ecef_to_geodetic(run.gnss.master_pos_e)
     assert abs(lat) > 0.5  # a real place, not the Earth's centre
+
+
+def test_released_observations_and_update_summaries_leave_the_solution_unchanged(run: helpers.Run) -> None:
+    """insgps process hands its observation epochs over (GnssInputs.release_after_passes): they are
+    dropped after the passes, before the smoother and the outputs; the solution is the same to the
+    bit, the caller's own lists are untouched, and every update is kept as a summary."""
+    kept = pr.process(run.rows, helpers.options(), _inputs(run))
+    handed = _inputs(run)
+    handed.release_after_passes = True
+    res = pr.process(run.rows, helpers.options(), handed)
+    assert handed.remote == () and handed.master == ()
+    assert len(run.inputs.remote) > 100 and run.inputs.master is not None and len(run.inputs.master) > 100
+    assert res.smoothed is not None and kept.smoothed is not None and res.final is not res.first
+    for a, b in ((kept.forward, res.forward), (kept.smoothed, res.smoothed)):
+        for f in dataclasses.fields(a):
+            assert np.array_equal(getattr(a, f.name), getattr(b, f.name)), f.name
+    for p in (res.first, res.final):
+        assert p.results and all(isinstance(r, UpdateSummary) for r in p.results)
+    assert res.first.nis == kept.first.nis and len(res.first.nis) == len(res.first.results)
