@@ -9,7 +9,8 @@ faults injected by real mechanisms:
   report and, on the timebase's class, by tests/faults/test_timing_faults.py: in this run it would
   fall into the start-up, before the timebase has locked, on a loaded machine);
 - SIGKILL of each node in turn once navigation runs (gps_parser, mechanization, ekf, imu_sampler,
-  timebase, 5-20 s apart and each once the graph is back in service after the previous one);
+  timebase, at least 5 s apart and each once the graph is back in service after the previous one:
+  polled, the restarted nodes reporting and new DGPS corrections since the kill);
 - SIGSTOP of the imu_sampler for 4 s with a 2 s DAQ buffer (``imu_sampler.buffer_s``): a stalled
   reader, the simulated DAQ FIFO overruns and drops the oldest samples.
 
@@ -46,14 +47,21 @@ pytestmark = pytest.mark.skipif(
 )
 
 # each kill this long after the previous one at the earliest, and only once the graph is back in
-# service (ekf DGPS-aided, mechanization AIDED, both reporting since the last restart): a fixed
-# schedule killed the ekf while a restarted mechanization was still aligning on a loaded machine
-# (its restart took over 15 s), so the new ekf had no running INS to take and levelled in motion
-KILLS = (("gps_parser", 5.0), ("mechanization", 15.0), ("ekf", 15.0), ("imu_sampler", 15.0),
-         ("timebase", 20.0))
+# service (ekf DGPS-aided, mechanization AIDED, both reporting since the last restart, the clock
+# LOCKED (reported by the restarted timebase after its kill), and NEW_CORRECTIONS ekf corrections
+# since the kill): a fixed schedule killed the ekf while a restarted
+# mechanization was still aligning on a loaded machine (its restart took over 15 s), so the new ekf
+# had no running INS to take and levelled in motion. (The floors were 5-20 s, sleeping 70 s in all
+# where the graph was back within a second or two: polled now.)
+KILLS = (("gps_parser", 5.0), ("mechanization", 5.0), ("ekf", 5.0), ("imu_sampler", 5.0),
+         ("timebase", 5.0))
+NEW_CORRECTIONS = 3          # 1 Hz GNSS: 3 s of aided navigation through the restarted node
 RECOVERY_TIMEOUT_S = 180.0   # a restarted node back in service, on a loaded machine
-STALL_AFTER_S, STALL_S = 12.0, 5.0   # after the last kill
-STOP_AFTER_S = 28.0                  # after the stall
+STALL_AFTER_S, STALL_S = 5.0, 5.0    # after the last kill, once back in service (was a fixed 12 s)
+# after the stall: until the ekf is DGPS-aided again with NEW_CORRECTIONS corrections since the
+# sampler went on, at least STOP_MIN_S (the overrun block and the sampler's diagnostics recorded),
+# at most STOP_AFTER_S (then the run is stopped as it is: the last assertion says what it found)
+STOP_MIN_S, STOP_AFTER_S = 8.0, 28.0
 
 
 def _alive(pid: int) -> bool:
@@ -64,11 +72,19 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _in_service(listener: Listener) -> bool:
+def _corrections(listener: Listener) -> int:
+    """The ekf's corrections so far, as its latest diagnostics count them (0 before any)."""
+    with listener.lock:
+        return int(listener.diagnostics.get("insgps/ekf", {}).get("corrections", 0))
+
+
+def _in_service(listener: Listener, corrections_before: int) -> bool:
     with listener.lock:
         ekf = listener.diagnostics.get("insgps/ekf", {})
         mech = listener.diagnostics.get("insgps/mechanization", {})
-    return ekf.get("mode") == "ins-dgps" and mech.get("mode") == "AIDED"
+        clock = listener.diagnostics.get("insgps/timebase", {})
+    return (ekf.get("mode") == "ins-dgps" and mech.get("mode") == "AIDED" and clock.get("status") == "LOCKED"
+            and int(ekf.get("corrections", 0)) >= corrections_before + NEW_CORRECTIONS)
 
 
 def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
@@ -98,15 +114,17 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
             assert launcher.poll() is None and time.monotonic() < deadline, ekf
             time.sleep(0.5)
         t0 = t_prev = time.monotonic()
+        corrections_before = 0   # the ekf's count at the previous kill (0 after its own restart)
         for name, after in KILLS:
             time.sleep(max(0.0, t_prev + after - time.monotonic()))
             deadline = time.monotonic() + RECOVERY_TIMEOUT_S
-            while not _in_service(listener):
+            while not _in_service(listener, corrections_before):
                 assert launcher.poll() is None and time.monotonic() < deadline, (
                     f"before killing {name}: the graph not back in service", listener.diagnostics)
                 time.sleep(0.5)
             at = time.monotonic() - t0
             before = json.loads((run_dir / "pids.json").read_text())
+            corrections_before = 0 if name == "ekf" else _corrections(listener)
             os.kill(before[name], signal.SIGKILL)
             end = time.monotonic() + 20.0
             while time.monotonic() < end:
@@ -123,14 +141,26 @@ def test_each_node_killed_in_turn_a_stalled_sampler_and_pps_faults(
             with listener.lock:   # in service again means reported by the restarted node
                 listener.diagnostics.pop("insgps/ekf", None)
                 listener.diagnostics.pop("insgps/mechanization", None)
+                listener.diagnostics.pop(f"insgps/{name}", None)   # the restarted timebase: locked again
             t_prev = time.monotonic()
-        listener.close()
         time.sleep(max(0.0, t_prev + STALL_AFTER_S - time.monotonic()))
+        deadline = time.monotonic() + RECOVERY_TIMEOUT_S
+        while not _in_service(listener, corrections_before):
+            assert launcher.poll() is None and time.monotonic() < deadline, (
+                "before the stall: the graph not back in service", listener.diagnostics)
+            time.sleep(0.5)
         sampler = json.loads((run_dir / "pids.json").read_text())["imu_sampler"]
         os.kill(sampler, signal.SIGSTOP)
         time.sleep(STALL_S)
+        corrections_before = _corrections(listener)
         os.kill(sampler, signal.SIGCONT)
-        time.sleep(STOP_AFTER_S)
+        t_cont = time.monotonic()
+        time.sleep(STOP_MIN_S)
+        while time.monotonic() < t_cont + STOP_AFTER_S and not _in_service(listener, corrections_before):
+            assert launcher.poll() is None, "the launcher ended after the stall"
+            time.sleep(0.5)
+        events.append(f"stopped {time.monotonic() - t_cont:.0f} s after the stall")
+        listener.close()
         launcher.send_signal(signal.SIGINT)  # Ctrl-C: everything stops, the report is printed
         output, _ = launcher.communicate(timeout=300)
     finally:
