@@ -126,6 +126,8 @@ def test_files_played_through_the_graph_match_insgps_process(tmp_path: Path, ros
     imu_a = lr.imu_against(out, offline.forward)
     print(f"\n{fix.line()}\n{imu_a.line()}")
     assert fix.compared >= 135 - 5 and fix.pos_max_m < 1e-3
+    # the recorder keeps every ephemeris of the bursts the player sends (keep-all reader)
+    assert open_bag(out).count(topics.EPHEMERIS) == open_bag(run_dir / "input.bag").count(topics.EPHEMERIS)
     # the real-time Imu: rows computed before the latest correction arrived differ by that correction
     # (20-40 % of the rows: the ekf holds 0.2 s of data; one epoch's attitude correction while
     # driving is ~1e-3 deg: measured p50 2.5e-4, p95 1.0e-3, max 1.6e-3 deg over 75 s of driving)

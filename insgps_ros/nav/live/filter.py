@@ -9,7 +9,10 @@ results come from the same code:
   mechanization node, so both integrate identical rows);
 - remote epochs are paired with the master epoch nearest in time within ``max_pair_dt_s`` as soon
   as a master epoch at or after the remote one has arrived, or after ``max_master_wait_s`` of IMU
-  data without one (a base-data gap: the epoch is processed single-receiver);
+  data without one (a base-data gap: the epoch is processed single-receiver); a master epoch that
+  arrives later still re-pairs its remote epoch if the filter has not processed it yet (the start
+  epoch waits for the levelling: a base stream a few seconds late does not start the filter
+  single-receiver);
 - an event (GNSS epoch or heading) at time t is processed once the rows reach t + ``hold_s`` and
   no remote epoch before t still waits for its master, so that events are applied in time order
   (one whose time has already been passed is counted and dropped, never applied out of order);
@@ -137,6 +140,27 @@ class LiveFilter:
         self._master.append(epoch)
         if epoch.station_position_e_m is not None and self.gnss.master_pos_e is None:
             self.set_master_position(epoch.station_position_e_m)
+        self._repair(epoch)
+
+    def _repair(self, master: ObservationEpoch) -> None:
+        """A master epoch that arrives after its remote epoch was paired without it (the wait ran
+        out) replaces the pairing while the filter has not yet processed that epoch: the pairing the
+        post-mission pass makes (the nearest master epoch within ``max_pair_dt_s``). The start
+        epoch waits for the levelling (up to ``levelling_max_s`` of data) after its pairing: a master
+        stream that starts or reaches the ekf a few seconds after the remote one (measured in a CI
+        run at load ~10: more than 2 s of data late at the start of a live replay at 3x) would
+        otherwise start the filter single-receiver (3.1 m off the post-mission start there)."""
+        max_dt = round(self.gnss.dd.max_pair_dt_s * NS_PER_S)
+        src = self.source
+        for k in range(len(src.pairs) - 1, src.i - 1, -1):
+            rem, best = src.pairs[k]
+            dt = abs(master.gps_ns - rem.gps_ns)
+            if rem.gps_ns < master.gps_ns - max_dt:
+                break                                   # older remote epochs are farther still
+            if dt <= max_dt and (best is None or dt < abs(best.gps_ns - rem.gps_ns)):
+                src.pairs[k] = (rem, master)
+                src.cache.pop(k, None)                  # prepared with the old pairing
+                self.stats["master epoch: late, re-paired before its epoch was processed"] += 1
 
     def set_master_position(self, pos_e: FloatArray) -> None:
         self.gnss.master_pos_e = np.asarray(pos_e, dtype=np.float64)

@@ -65,9 +65,11 @@ def simulated_drive(minutes: float, lever_b_m: np.ndarray) -> SimulatedDrive:
 
 
 def feed(lf: LiveFilter, rt: RealtimeIns, blocks: Sequence[Any], remote: Sequence[Any], master: Sequence[Any],
-         headings: Sequence[pr.HeadingObservation] = ()) -> tuple[list[Any], list[Any]]:
+         headings: Sequence[pr.HeadingObservation] = (), master_late_ns: Sequence[int] = ()
+         ) -> tuple[list[Any], list[Any]]:
     """Everything in time order through the live filter and the real-time INS: (filter results,
-    real-time outputs). A batch of results (the catch-up after initialization): the newest is applied."""
+    real-time outputs). A batch of results (the catch-up after initialization): the newest is applied.
+    ``master_late_ns``: the first master epochs arrive this much later still (one per epoch)."""
     ri = mi = hi = 0
     results: list[Any] = []
     outputs: list[Any] = []
@@ -76,7 +78,8 @@ def feed(lf: LiveFilter, rt: RealtimeIns, blocks: Sequence[Any], remote: Sequenc
         while ri < len(remote) and remote[ri].gps_ns + REMOTE_LATENCY_NS <= now:
             lf.add_remote(remote[ri])
             ri += 1
-        while mi < len(master) and master[mi].gps_ns + MASTER_LATENCY_NS <= now:
+        while mi < len(master) and master[mi].gps_ns + MASTER_LATENCY_NS + (
+                master_late_ns[mi] if mi < len(master_late_ns) else 0) <= now:
             lf.add_master(master[mi])
             mi += 1
         while hi < len(headings) and headings[hi].gps_ns + REMOTE_LATENCY_NS <= now:

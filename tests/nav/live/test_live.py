@@ -156,6 +156,33 @@ def test_live_matches_the_offline_forward_filter_and_the_truth(scenario: dict[st
     assert rms_h < 1.0 and np.abs(head).max() < 1.0
 
 
+def test_a_master_stream_that_starts_late_still_starts_the_filter_dgps(scenario: dict[str, object]) -> None:
+    """The base's first 5 epochs reach the ekf 6 s late (more than ``max_master_wait_s``: their
+    remote epochs are paired single-receiver first): the late master epochs are re-paired before the
+    start, which waits for the levelling, so the live filter is still the offline forward filter
+    (without the re-pairing: a single-receiver start, metres off; seen in a live replay under load)."""
+    sc = scenario
+    gnss = sc["gnss"]
+    options = _options()
+    lf = LiveFilter(options, _gnss_inputs(sc, [], []), RowBuilder(_compensator(), 120.0),
+                    LiveSettings(max_master_wait_s=2.0, hold_s=0.2))
+    rt = RealtimeIns(_compensator(), options.filter, options.strapdown, history_s=30.0, aided_timeout_s=3.0)
+    remote = list(gnss.remote)  # type: ignore[attr-defined]
+    master = list(gnss.master)  # type: ignore[attr-defined]
+    headings = list(sc["headings"])  # type: ignore[call-overload]
+    late = [(6 - k) * NS_PER_S for k in range(5)]   # all five arrive together, 7.4 s after the first
+    results, _ = feed(lf, rt, sc["blocks"], remote, master, headings, master_late_ns=late)  # type: ignore[arg-type]
+    assert lf.stats["master epoch: late, re-paired before its epoch was processed"] == 5
+    assert results[0].kind == "start" and results[0].mode == "ins-dgps"
+    processed = pr.process(_rows_offline(sc), options, _gnss_inputs(sc, remote, master), headings=headings)
+    from insgps_ros.flows import live_replay as lr
+
+    a = lr.compare(lr.states_of_results(results), lr.states_of_records(processed.first.record.epochs))
+    print(f"\nlive filter (base 6 s late at the start) vs offline forward: {a.line()}")
+    assert results[0].gps_ns == processed.first.start_ns and a.matched == len(results)
+    assert a.pos_max_m < 1e-6 and a.att_max_deg < 1e-5
+
+
 def heading(o: object) -> float:
     from insgps_ros.nav.strapdown import StrapdownState
 
