@@ -73,6 +73,9 @@ ekf:
     splice_min_s: 60.0                       # ... and join the first pass where both agree: no earlier than
     splice_epochs: 10                        # this after the alignment, for this many epochs in a row,
     splice_max_mahalanobis: 0.5              # within this 9-state Mahalanobis distance
+    second_pass_cache_s: 600.0               # the first pass keeps the prepared GNSS epochs this long after its
+                                             # alignment for the second pass (one that has not joined by then
+                                             # prepares the later ones again); memory ~0.45 MB per minute kept
     smoother: true                           # Rauch-Tung-Striebel over the whole run
     # Initial alignment (§3.4, insgps_ros/nav/alignment.py)
     static_window_s: 1.0              # window of the static detector, s

@@ -137,6 +137,8 @@ FILTER_SPECS: tuple[ParamSpec, ...] = (
     _f("splice_min_s", "s", "second pass: join the first pass this long after alignment", 0.0, 1e5),
     ParamSpec("splice_epochs", int, "", "second pass: epochs in a row the two passes must agree", 1, 100000),
     _f("splice_max_mahalanobis", "", "second pass: agreement = 9-state Mahalanobis distance below", 0.0, 1e3),
+    _f("second_pass_cache_s", "s", "second pass: the first pass's prepared GNSS epochs kept this long after "
+       "its alignment (later ones prepared again)", 0.0, 1e6),
     ParamSpec("smoother", bool, "", "post-mission: Rauch-Tung-Striebel smoother"),
 )
 
@@ -253,6 +255,7 @@ def build_filter(p: Params) -> EkfSettings:
             splice_min_s=p.number("splice_min_s"),
             splice_epochs=p.integer("splice_epochs"),
             splice_max_mahalanobis=p.number("splice_max_mahalanobis"),
+            second_pass_cache_s=p.number("second_pass_cache_s"),
         ),
     )
     return EkfSettings(

@@ -92,6 +92,10 @@ class FilterConfig:
     splice_min_s: float = 60.0
     splice_epochs: int = 10
     splice_max_mahalanobis: float = 0.5
+    # the first pass keeps the prepared GNSS epochs (for the second pass to read the same ones) up
+    # to this long after its alignment; a second pass not joined by then prepares the later epochs
+    # again at its own position (memory: ~0.45 MB per minute of 1 Hz DD epochs kept)
+    second_pass_cache_s: float = 600.0
     # moving-base heading alignment (yaw_gsf.py)
     gsf_models: int = 8
     gsf_converged_sigma_rad: float = 3.0 * _D2R

@@ -254,6 +254,11 @@ class GnssSource:
     def rewind(self) -> None:
         self.i = 0
 
+    def keep_no_more(self) -> None:
+        """The epochs prepared so far stay (a second pass reads them); later ones are dropped once
+        the pass moves past them, and a second pass that reads that far prepares them again."""
+        self.keep = False
+
     def stop_keeping(self) -> None:
         """No later pass reads the epochs again: keep only the current one (re-read within the pass)."""
         self.keep = False
@@ -455,6 +460,7 @@ class ForwardPass:
             head_i += 1
         end_ns = self.opt.end_ns if self.opt.end_ns is not None else self.rows.end_ns
         end_ns = min(end_ns, self.rows.end_ns)
+        cache_ns = round(self.cfg.second_pass_cache_s * NS_PER_S)
         assert self.engine is not None
         while True:
             eng = self.engine
@@ -512,6 +518,9 @@ class ForwardPass:
                 self.progress(self.engine.state.gps_ns)
             if self.splice_at is not None:
                 break
+            if (src is not None and src.keep and self.aligned_ns is not None
+                    and self.engine.state.gps_ns > self.aligned_ns + cache_ns):
+                src.keep_no_more()     # bounded: a second pass joins long before (ekf.yaml)
         if self.splice_at is not None:
             assert self.engine is not None
             return self._result(start_ns)

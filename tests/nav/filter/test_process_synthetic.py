@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -229,3 +230,28 @@ def test_released_observations_and_update_summaries_leave_the_solution_unchanged
     for p in (res.first, res.final):
         assert p.results and all(isinstance(r, UpdateSummary) for r in p.results)
     assert res.first.nis == kept.first.nis and len(res.first.nis) == len(res.first.results)
+
+
+def test_the_second_pass_cache_is_bounded_and_the_solution_unchanged(run: helpers.Run) -> None:
+    """The first pass keeps its prepared GNSS epochs for the second pass only up to
+    second_pass_cache_s after its alignment (ekf.yaml): the second pass joins well before, so the
+    solution is the one with every epoch kept, to the bit; the later epochs are not kept."""
+    base = helpers.options()
+    every = dataclasses.replace(base, filter=dataclasses.replace(base.filter, second_pass_cache_s=1e6))
+    short = dataclasses.replace(base, filter=dataclasses.replace(base.filter, second_pass_cache_s=120.0))
+    kept = pr.process(run.rows, every, _inputs(run))
+    res = pr.process(run.rows, short, _inputs(run))
+    assert res.final.splice_at is not None and res.first.aligned_ns is not None
+    joined_ns = int(res.final.record.epochs[res.final.splice_at[0]].gps_ns)
+    assert res.first.aligned_ns < joined_ns <= res.first.aligned_ns + 120 * NS_PER_S
+    assert res.smoothed is not None and kept.smoothed is not None
+    for a, b in ((kept.forward, res.forward), (kept.smoothed, res.smoothed)):
+        for f in dataclasses.fields(a):
+            assert np.array_equal(getattr(a, f.name), getattr(b, f.name)), f.name
+    # what the first pass kept: nothing prepared more than an epoch or two (1 Hz) after the bound
+    source = pr.GnssSource(_inputs(run), Counter())
+    first = pr.ForwardPass(run.rows, _inputs(run), None, (), short, source)
+    p1 = first.run()
+    assert p1.aligned_ns is not None and source.cache
+    last_kept = max(source.pairs[i][0].gps_ns for i in source.cache)
+    assert last_kept <= p1.aligned_ns + 122 * NS_PER_S < int(source.pairs[-1][0].gps_ns)
