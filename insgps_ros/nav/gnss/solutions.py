@@ -259,7 +259,8 @@ def spp_error_covariance(el: FloatArray, az: FloatArray, site: batch.Site, ura_m
                          ionosphere_m: FloatArray, troposphere_m: FloatArray, config: SolverConfig,
                          broadcast_ionosphere: bool,
                          broadcast_sigma_m: FloatArray | None = None,
-                         noise_variance_m2: FloatArray | None = None) -> FloatArray:
+                         noise_variance_m2: FloatArray | None = None,
+                         pierce_distances_m: FloatArray | None = None) -> FloatArray:
     """Covariance (n x n, m^2) of the undifferenced SPP pseudorange errors of one epoch:
 
     - receiver noise and multipath: a^2 + (b / sin el)^2, independent (``noise_variance_m2``
@@ -295,8 +296,9 @@ def spp_error_covariance(el: FloatArray, az: FloatArray, site: batch.Site, ura_m
              if noise_variance_m2 is None else noise_variance_m2)
     independent = (noise + np.maximum(brdc, config.ura_scale * ura_m) ** 2 + (f_tropo * troposphere_m) ** 2)
     if config.ionosphere_correlation_m > 0.0 and broadcast_ionosphere and not site.near_centre:
-        corr = np.exp(-batch.pierce_point_distances_m(site.lat_rad, site.lon_rad, el, az)
-                      / config.ionosphere_correlation_m)
+        if pierce_distances_m is None:       # (given: batch.pierce_point_distances_m of el, az)
+            pierce_distances_m = batch.pierce_point_distances_m(site.lat_rad, site.lon_rad, el, az)
+        corr = np.exp(-pierce_distances_m / config.ionosphere_correlation_m)
     else:
         corr = np.eye(len(el))
     return np.asarray(np.diag(independent) + corr * np.outer(iono_sigma, iono_sigma), dtype=np.float64)
@@ -314,6 +316,71 @@ class _SppInput:
     frequency_hz: FloatArray
     observations: dict[str, SignalObservation]
     cn0_dbhz: FloatArray
+    _geometry: dict[bytes, _Linearisation] = field(default_factory=dict, repr=False)
+
+    def linearisation(self, pos_e: FloatArray, config: SolverConfig, iono: KlobucharCoefficients,
+                      gps_ns: int) -> _Linearisation:
+        """The model of every satellite at ``pos_e`` (cached per epoch by the exact position: FDE
+        trials and IRLS steps start from the same solution, and each of their first iterations
+        would compute the same geometry and atmosphere again)."""
+        key = np.asarray(pos_e, dtype=np.float64).tobytes()
+        hit = self._geometry.get(key)
+        if hit is None:
+            hit = self._geometry[key] = _Linearisation(self, np.array(pos_e, dtype=np.float64), config, iono,
+                                                       gps_ns)
+        return hit
+
+
+class _Linearisation:
+    """Geometry (ranges, Jacobians, look angles) of every satellite of one epoch at one position,
+    and, computed when first asked for, the atmosphere and the ionospheric pierce-point distances
+    of the satellites above the mask. Every quantity is elementwise in the satellites, so a
+    subset of rows is the same doubles as the subset computed alone (what :func:`_spp_once` did)."""
+
+    def __init__(self, data: _SppInput, pos_e: FloatArray, config: SolverConfig,
+                 iono: KlobucharCoefficients, gps_ns: int) -> None:
+        self.site = batch.Site.at(pos_e)
+        self.geo = batch.geometric_ranges(data.sats.states.pos_e, pos_e)
+        self.el, self.az = batch.look_angles(self.site, self.geo.sat_pos_e)
+        self._config, self._iono, self._gps_ns = config, iono, gps_ns
+        self._above: npt.NDArray[np.intp] | None = None
+        self._slot = np.zeros(0, dtype=np.intp)
+        self._atmosphere: tuple[FloatArray, FloatArray] | None = None
+        self._pierce: FloatArray | None = None
+
+    def _rows_above(self) -> npt.NDArray[np.intp]:
+        if self._above is None:
+            above = (np.arange(len(self.el)) if self.site.near_centre
+                     else np.flatnonzero(self.el >= self._config.elevation_mask_rad))
+            self._slot = np.full(len(self.el), -1, dtype=np.intp)
+            self._slot[above] = np.arange(len(above))
+            self._above = above
+        return self._above
+
+    def _slots(self, rows: npt.NDArray[np.intp]) -> npt.NDArray[np.intp]:
+        self._rows_above()
+        slots = self._slot[rows]
+        if np.any(slots < 0):
+            raise ValueError("rows below the elevation mask")
+        return slots
+
+    def atmosphere(self, rows: npt.NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        """:func:`_atmosphere_m` of ``rows`` (satellites above the mask)."""
+        if self._atmosphere is None:
+            above = self._rows_above()
+            self._atmosphere = _atmosphere_m(self.site, self.el[above], self.az[above], self._gps_ns,
+                                             self._config, self._iono)
+        slots = self._slots(rows)
+        return self._atmosphere[0][slots], self._atmosphere[1][slots]
+
+    def pierce_distances(self, rows: npt.NDArray[np.intp]) -> FloatArray:
+        """batch.pierce_point_distances_m of ``rows`` (satellites above the mask)."""
+        if self._pierce is None:
+            above = self._rows_above()
+            self._pierce = batch.pierce_point_distances_m(self.site.lat_rad, self.site.lon_rad,
+                                                          self.el[above], self.az[above])
+        slots = self._slots(rows)
+        return self._pierce[np.ix_(slots, slots)]
 
 
 def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str], config: SolverConfig,
@@ -336,7 +403,6 @@ def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str]
         mine = keep & (data.system_index == j)
         if mine.sum() == 1:
             keep &= ~mine
-    pos_tx = sats.states.pos_e
     sat_clock_m = SPEED_OF_LIGHT_MPS * sats.states.clock_bias_s
     broadcast = np.array([data.systems[j].broadcast_sigma_m for j in data.system_index])
     h = np.zeros((0, 3 + n_sys))
@@ -347,10 +413,10 @@ def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str]
     budget = np.zeros(0)
     columns = np.zeros(0, dtype=np.intp)
     dx = np.zeros(3 + n_sys)
+    correlated = config.ionosphere_correlation_m > 0.0 and iono != config.klobuchar_default
     for iteration in range(1, config.max_iterations + 1):  # noqa: B007 -- reported below
-        site = batch.Site.at(x[:3])
-        geo = batch.geometric_ranges(pos_tx, x[:3])
-        el_all, az_all = batch.look_angles(site, geo.sat_pos_e)
+        lin = data.linearisation(x[:3], config, iono, epoch.gps_ns)
+        site, geo, el_all, az_all = lin.site, lin.geo, lin.el, lin.az
         use = keep if site.near_centre else keep & (el_all >= config.elevation_mask_rad)
         rows = np.flatnonzero(use)
         present = sorted(set(data.system_index[rows].tolist()))
@@ -359,7 +425,7 @@ def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str]
             raise NavError(f"epoch {epoch.gps_ns}: {len(rows)} satellites above the mask, SPP with "
                            f"{len(present)} system(s) needs {len(columns)}")
         el, az = el_all[rows], az_all[rows]
-        ionosphere, troposphere = _atmosphere_m(site, el, az, epoch.gps_ns, config, iono)
+        ionosphere, troposphere = lin.atmosphere(rows)
         ionosphere = ionosphere * data.iono_scale[rows]
         clocks = x[3 + data.system_index[rows]]
         pred = geo.range_m[rows] + clocks - sat_clock_m[rows]
@@ -379,7 +445,9 @@ def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str]
         if robust_w is not None:
             w = w * robust_w[rows]
         budget = spp_error_covariance(el, az, site, sats.ura_m[rows], ionosphere, troposphere, config,
-                                      iono != config.klobuchar_default, broadcast[rows], noise_var)
+                                      iono != config.klobuchar_default, broadcast[rows], noise_var,
+                                      lin.pierce_distances(rows) if correlated and not site.near_centre
+                                      else None)
         normal = h.T @ (h * w[:, None])
         try:
             step = np.linalg.solve(normal, h.T @ (w * resid))
@@ -596,11 +664,13 @@ def _spp_residuals(data: _SppInput, sol: SppSolution, config: SolverConfig,
                    iono: KlobucharCoefficients, gps_ns: int) -> FloatArray:
     """Normalised residuals (r sqrt(w) with the non-robust weights) of every satellite of ``data``
     at ``sol``; nan below the mask."""
-    site = batch.Site.at(sol.pos_e)
+    lin = data.linearisation(sol.pos_e, config, iono, gps_ns)
+    site, geo, el = lin.site, lin.geo, lin.el
     sats = data.sats
-    geo = batch.geometric_ranges(sats.states.pos_e, sol.pos_e)
-    el, az = batch.look_angles(site, geo.sat_pos_e)
-    ionosphere, troposphere = _atmosphere_m(site, el, az, gps_ns, config, iono)
+    # the atmosphere of the satellites above the mask (the others' residuals are nan below)
+    above = np.arange(len(el)) if site.near_centre else np.flatnonzero(el >= config.elevation_mask_rad)
+    ionosphere, troposphere = np.zeros(len(el)), np.zeros(len(el))
+    ionosphere[above], troposphere[above] = lin.atmosphere(above)
     pred = geo.range_m + sol.state[3 + data.system_index] - SPEED_OF_LIGHT_MPS * sats.states.clock_bias_s
     if config.apply_ionosphere:
         pred = pred + ionosphere * data.iono_scale

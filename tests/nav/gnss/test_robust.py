@@ -199,3 +199,41 @@ def test_dd_cn0_weighting_uses_each_receivers_profile() -> None:
             dde.master.elevation_rad, np.array([cn0_m[k] for k in keys]), dd_cfg.pseudorange_sigma_floor_m,
             dd_cfg.pseudorange_sigma_elevation_m, 0.25 if weighted else 0.0, 45.0))
         assert [dde.pseudorange.sd_variances[k] for k in keys] == pytest.approx(expected.tolist())
+
+
+def test_spp_linearisation_cache_changes_no_bit(urban_run, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """SPP caches the model of every satellite per epoch and position (FDE trials and IRLS steps
+    start from one solution): the same doubles as computing it each time on the subset, on
+    reflected epochs where FDE and the robust estimator re-solve many times."""
+    from collections import Counter
+
+    from insgps_ros.nav.gnss import batch
+
+    res, store, iono = urban_run
+    s = helpers.settings(systems="G")
+    solvers = [dataclasses.replace(s.solver, robust=r) for r in ("fde", "m_estimator")]
+    epochs = res.remote[:40]
+    cached = [single_point_position(e, store, c, iono) for c in solvers for e in epochs]
+    hits: list[bool] = []   # asked for the position of the call before (what the cache serves)
+    original = solutions._SppInput.linearisation
+
+    def uncached(self, pos_e, config, iono_, gps_ns):  # type: ignore[no-untyped-def]
+        hits.append(pos_e.tobytes() in self._geometry)
+        self._geometry.clear()
+        return original(self, pos_e, config, iono_, gps_ns)
+
+    monkeypatch.setattr(solutions._SppInput, "linearisation", uncached)
+    fresh = [single_point_position(e, store, c, iono) for c in solvers for e in epochs]
+    assert sum(hits) > 100                        # the cache had been hit (re-solves at one position)
+    assert any(sol.fde.excluded for sol in cached)
+    for a, b in zip(cached, fresh, strict=True):
+        assert a.pos_e.tolist() == b.pos_e.tolist() and a.cov_e.tolist() == b.cov_e.tolist()
+        assert a.fde.excluded == b.fde.excluded and a.residuals_m == b.residuals_m
+    # the subset of a linearisation is the subset computed alone
+    data = solutions._spp_input(epochs[0], store, s.solver, Counter())
+    lin = data.linearisation(cached[0].pos_e, s.solver, iono, epochs[0].gps_ns)
+    rows = np.flatnonzero(lin.el >= s.solver.elevation_mask_rad)[1::2]
+    alone = solutions._atmosphere_m(lin.site, lin.el[rows], lin.az[rows], epochs[0].gps_ns, s.solver, iono)
+    assert [x.tolist() for x in lin.atmosphere(rows)] == [x.tolist() for x in alone]
+    assert lin.pierce_distances(rows).tolist() == batch.pierce_point_distances_m(
+        lin.site.lat_rad, lin.site.lon_rad, lin.el[rows], lin.az[rows]).tolist()
