@@ -21,6 +21,11 @@ from tests.conftest import SHARED_DATA
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "bags" / "format_sample_3min"
 LEVER = "0.25,1.10,1.35"
+# the player's pace (insgps replay --rate): every node works on the bag's /clock and GPS times, and the
+# launcher waits until each node has taken every block, so the pace changes how long, not what is
+# compared (3x: 68 s of play for the 3-minute bag, 6x: 36 s; at 6x, load 6: 180 of 180 epochs
+# matched, 7234 Imu rows against 7551 at 3x)
+RATE = "6"
 
 
 def test_live_replay_matches_the_offline_forward_filter(tmp_path: Path, ros_domain_env: dict[str, str]
@@ -28,7 +33,7 @@ def test_live_replay_matches_the_offline_forward_filter(tmp_path: Path, ros_doma
     out = tmp_path / "live.bag"
     run_dir = tmp_path / "run"
     proc = subprocess.run(
-        [sys.executable, "-m", "insgps_ros.cli", "replay", str(SAMPLE), "--live", "--rate", "3",
+        [sys.executable, "-m", "insgps_ros.cli", "replay", str(SAMPLE), "--live", "--rate", RATE,
          f"--lever-arm={LEVER}", "--record", str(out), "--run-dir", str(run_dir)],
         env=ros_domain_env, capture_output=True, text=True, timeout=400,
     )
@@ -52,7 +57,7 @@ def test_live_replay_matches_the_offline_forward_filter(tmp_path: Path, ros_doma
     assert counts[topics.RAW_IMU] == open_bag(SAMPLE).count(topics.RAW_IMU)
     # Imu at 64 Hz from the first correction the mechanization could apply on: 180 s minus the
     # 60 s levelling, minus what the ekf lags after its catch-up batch (60 epochs at once; at 3x on
-    # a 2-core machine at load 16: 89 s of Imu rows, 5698; a correction older than the
+    # a 2-core machine at load 16: 89 s of Imu rows, 5698; at 6x, load 6: 7234; a correction older than the
     # mechanization's history_s is refused, it waits for a newer one)
     assert counts[topics.IMU] > 64 * 60
 
@@ -109,7 +114,7 @@ def test_files_played_through_the_graph_match_insgps_process(tmp_path: Path, ros
              "--master-position=-1640342.2869,-3667321.4890,4938626.0607", "--nav", str(d / "nav.rnx"),
              "--imu", str(imu), "--heading", str(heading), f"--lever-arm={LEVER}"]
     out, run_dir = tmp_path / "live.bag", tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "insgps_ros.cli", "replay", "--live", *files, "--rate", "3",
+    proc = subprocess.run([sys.executable, "-m", "insgps_ros.cli", "replay", "--live", *files, "--rate", RATE,
                            "--record", str(out), "--run-dir", str(run_dir)],
                           env=ros_domain_env, capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stderr[-3000:]
