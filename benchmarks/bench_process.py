@@ -15,8 +15,9 @@ the peak resident memory of the process, and the same for a 20-minute run: the m
 with the run is the stored solution (64 Hz states and the per-epoch matrices the smoother keeps),
 measured as the difference (20 and 30 minutes: both align the heading 364 s in and run the second
 pass over the same first 434 s, so the difference is the run's length alone; a 10-minute van does
-not align before its end and has no second pass). Each timing has the load average of the shared
-machine beside it (``os.getloadavg`` before and after the run). Run:
+not align before its end and has no second pass; each peak is the median of ``RSS_RUNS`` runs in
+fresh children). Each timing has the load average of the shared machine beside it
+(``os.getloadavg`` before and after the run). Run:
 ``.venv/bin/python benchmarks/run.py process``.
 """
 
@@ -48,6 +49,7 @@ ROOT = HERE.parent
 SCENARIOS = Path(__file__).resolve().parent / "scenarios.yaml"
 NAV = ROOT.parent / "shared" / "data" / "format_sample" / "nav.rnx"
 RUNS = 2
+RSS_RUNS = 3    # a run's peak varies by +-5 MB (allocator): the median of three fresh children
 
 
 def _load_bench_filter() -> Any:
@@ -236,7 +238,9 @@ def run() -> dict[str, Any]:
             if minutes == 30.0:
                 entry["dd_only"] = run_command(folder, files, heading=False)
                 entry["with_heading"] = run_command(folder, files, heading=True)
-            entry["peak_rss_mb_dd_only"] = round(_peak_rss_of(folder, files, heading=False), 0)
+            peaks = sorted(_peak_rss_of(folder, files, heading=False) for _ in range(RSS_RUNS))
+            entry["peak_rss_mb_dd_only_runs"] = [round(p, 1) for p in peaks]
+            entry["peak_rss_mb_dd_only"] = round(peaks[len(peaks) // 2], 0)
             figures[f"van1_{minutes:g}min"] = entry
     grow = figures["van1_30min"]["peak_rss_mb_dd_only"] - figures["van1_20min"]["peak_rss_mb_dd_only"]
     figures["peak_rss_growth_mb_per_min"] = round(grow / 10.0, 2)

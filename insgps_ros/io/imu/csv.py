@@ -125,8 +125,9 @@ def read_imu_csv(path: Path, block_lines: int = 65_536) -> Iterator[ImuBlock]:
             else:
                 chunk, carry = buf, b""
             first = lineno + 1
-            lineno += chunk.count(b"\n") + (0 if chunk.endswith(b"\n") else 1)
-            values, line_nos = _parse_chunk(path, chunk, first, ncols, idx)
+            lines_in_chunk = chunk.count(b"\n") + (0 if chunk.endswith(b"\n") else 1)
+            lineno += lines_in_chunk
+            values, line_nos = _parse_chunk(path, chunk, first, ncols, idx, lines_in_chunk)
             for start in range(0, len(values), block_lines):
                 part = slice(start, start + block_lines)
                 block = _finish(path, values[part], line_nos[part], units, last_ns, last_line)
@@ -137,10 +138,10 @@ def read_imu_csv(path: Path, block_lines: int = 65_536) -> Iterator[ImuBlock]:
 
 
 def _parse_chunk(path: Path, chunk: bytes, first_line: int, ncols: int,
-                 idx: list[int]) -> tuple[FloatArray, IntArray]:
+                 idx: list[int], n: int) -> tuple[FloatArray, IntArray]:
+    """The chunk's ``n`` lines (counted by the caller) as values and line numbers."""
     clean = b"#" not in chunk and b"\n\n" not in chunk and not chunk.startswith(b"\n") and b"\r" not in chunk
     if clean:
-        n = chunk.count(b"\n") + (0 if chunk.endswith(b"\n") else 1)
         try:
             table = np.loadtxt(io.BytesIO(chunk), delimiter=",", ndmin=2, dtype=np.float64)
             if table.shape == (n, ncols):
