@@ -19,11 +19,12 @@ import numpy as np
 import numpy.typing as npt
 from scipy import stats
 
+from insgps_ros.nav import earth
+from insgps_ros.nav.attitude import euler_from_dcm_l_b, heading_from_yaw, quat_to_dcm
 from insgps_ros.nav.filter import states as ix
 from insgps_ros.nav.filter.evaluation import ErrorTable, Reference, errors, table
 from insgps_ros.nav.filter.output import Solution
 from insgps_ros.nav.gpstime import NS_PER_S
-from insgps_ros.nav.live.outputs import nav_output
 from insgps_ros.nav.timing.discipline import ClockEstimate
 from insgps_ros.nav.timing.oscillator import SimulatedOscillator
 from insgps_ros.nav.trajectory import Trajectory
@@ -40,19 +41,23 @@ def solution_of(
     cov: FloatArray,
     modes: list[str],
 ) -> Solution:
-    """A :class:`Solution` from the real-time states (InsState)."""
-    n = len(gps_ns)
-    lat, lon, h = np.empty(n), np.empty(n), np.empty(n)
-    vel_enu, sd_enu, sd_vel = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    roll, pitch, heading, sd_att = np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3))
-    for k in range(n):
-        o = nav_output(pos_e[k], vel_e[k], q_e_b[k], cov[k], np.zeros(3), np.zeros(3))
-        lat[k], lon[k], h[k] = o.lat_rad, o.lon_rad, o.height_m
-        vel_enu[k] = o.vel_enu_mps
-        sd_enu[k] = np.sqrt(np.maximum(np.diag(o.pos_cov_enu_m2), 0.0))
-        sd_vel[k] = np.sqrt(np.maximum(np.diag(o.vel_cov_enu), 0.0))
-        sd_att[k] = np.sqrt(np.maximum(np.diag(o.att_cov_enu_rad2), 0.0))
-        roll[k], pitch[k], heading[k] = o.roll_rad, o.pitch_rad, o.heading_rad
+    """A :class:`Solution` from the real-time states (InsState): what :func:`nav_output` gives each
+    row (geodetic position, ENU velocity, roll, pitch, heading, ENU sigmas), for all rows at once."""
+    pos = np.asarray(pos_e, dtype=np.float64).reshape(-1, 3)
+    n = len(pos)
+    p = np.asarray(cov, dtype=np.float64)
+    lat, lon, h = earth.ecef_to_geodetic_array(pos)
+    dcm_e_l = earth.dcm_e_l_array(lat, lon)          # C_l^e per row
+    dcm_l_e = np.swapaxes(dcm_e_l, -1, -2)
+    dcm_l_b = dcm_l_e @ quat_to_dcm(np.asarray(q_e_b, dtype=np.float64).reshape(n, 4))
+    roll, pitch, yaw = euler_from_dcm_l_b(dcm_l_b)
+    vel_enu = np.einsum("nij,nj->ni", dcm_l_e, np.asarray(vel_e, dtype=np.float64).reshape(n, 3))
+
+    def sd_enu_of(block: slice) -> FloatArray:
+        cov_l = dcm_l_e @ p[:, block, block] @ dcm_e_l
+        out: FloatArray = np.sqrt(np.maximum(np.diagonal(cov_l, axis1=1, axis2=2), 0.0))
+        return out
+
     return Solution(
         np.asarray(gps_ns, dtype=np.int64),
         lat,
@@ -61,12 +66,12 @@ def solution_of(
         vel_enu,
         roll,
         pitch,
-        heading,
+        heading_from_yaw(yaw),
         np.array(modes),
         np.zeros(n, np.int64),
-        sd_enu,
-        sd_vel,
-        sd_att,
+        sd_enu_of(ix.POS),
+        sd_enu_of(ix.VEL),
+        sd_enu_of(ix.ATT),
         pos_e,
         vel_e,
         q_e_b,
