@@ -2,10 +2,11 @@
 
 Both use the simulated hardware and real node processes over DDS.
 
-- 10 minutes of samples in two: the simulated world runs 5x real time (simulation.yaml
-  ``realtime_factor``; the simulated DAQ then makes 3200 samples/s, and its 10 s buffer would be
-  2 s of wall time, so it is raised to 60 simulated seconds: the test is about the pipeline
-  losing nothing, not about how long a shared 2-core test machine stalls a process). The
+- 10 minutes of samples in 75 s: the simulated world runs 8x real time (simulation.yaml
+  ``realtime_factor``; the simulated DAQ then makes 5120 samples/s, and its 10 s buffer would be
+  1.25 s of wall time, so it is raised to 96 simulated seconds, 12 s of wall time: the test is
+  about the pipeline losing nothing, not about how long a shared 2-core test machine stalls a
+  process). The
   timebase disciplines the simulated clock from the simulated PPS and the receiver's TIM-TP, the
   imu_sampler publishes RawImuBlocks, the recorder writes them; the bag then holds 384 000
   consecutive samples, none lost, the sequence without gaps.
@@ -122,12 +123,15 @@ def _bag_blocks(bag: Path) -> np.ndarray:
     return np.array(rows, dtype=np.int64)
 
 
+TEN_MIN_FACTOR = 8.0   # simulation.yaml realtime_factor of the ten-minute run (was 5: 120 s of wall time)
+
+
 def test_ten_minutes_at_640_hz_lose_no_sample(ros_domain_env: dict[str, str], tmp_path: Path) -> None:
-    folder = _config(tmp_path, realtime_factor=5.0, pps_outages_s=[], drive_minutes=12.0)
+    folder = _config(tmp_path, realtime_factor=TEN_MIN_FACTOR, pps_outages_s=[], drive_minutes=12.0)
     run = tmp_path / "run"
     (run / "logs").mkdir(parents=True)
-    # 600 s of the world = 120 s of wall time (RunOptions' duration, as insgps run --duration)
-    sim_file = prepare_simulation(RunOptions(folder, True, 600.0 / 5.0, startup_lead_s=8.0), run)
+    # 600 s of the world = 75 s of wall time (RunOptions' duration, as insgps run --duration)
+    sim_file = prepare_simulation(RunOptions(folder, True, 600.0 / TEN_MIN_FACTOR, startup_lead_s=8.0), run)
     cfg = _copy_config(RunOptions(folder), run)
     env = ros_domain_env
     sim, ports = _start_sim(sim_file, env, [], run / "logs" / "sim.log")
@@ -159,8 +163,8 @@ def test_ten_minutes_at_640_hz_lose_no_sample(ros_domain_env: dict[str, str], tm
             "timing_mode": "local_clock",
             "simulation_file": str(sim_file),
             "block_samples": 64,
-            "buffer_s": 60.0,
-            # at 5x real time the simulated MotionPak keeps the sampler busy for long stretches;
+            "buffer_s": 12.0 * TEN_MIN_FACTOR,
+            # at 8x real time the simulated MotionPak keeps the sampler busy for long stretches;
             # a SCHED_FIFO thread that never blocks is ended by the realtime_max_burst_s guard
             # (tests/nodes/test_realtime.py). This test is about the data path: normal class.
             "realtime_priority": 0,
@@ -176,13 +180,13 @@ def test_ten_minutes_at_640_hz_lose_no_sample(ros_domain_env: dict[str, str], tm
             )
         )
     try:
-        time.sleep(8.0 + 600.0 / 5.0)  # lead + 10 simulated minutes
-        # a loaded machine runs the 5x simulation late (the DAQ buffer holds what the sampler has
+        time.sleep(8.0 + 600.0 / TEN_MIN_FACTOR)  # lead + 10 simulated minutes
+        # a loaded machine runs the 8x simulation late (the DAQ buffer holds what the sampler has
         # not published yet, and an overrun is flagged): wait for the recorded samples, not the
         # wall clock, to reach 10 minutes
         deadline = time.monotonic() + 195.0
         while _recorded_samples(bag) < 600 * 640 and time.monotonic() < deadline:
-            time.sleep(5.0)
+            time.sleep(1.0)
         dead = {p.args[2] if len(p.args) > 2 else "?": p.returncode for p in procs if p.poll() is not None}
         assert not dead, f"processes ended during the run (exit status): {dead}"
     finally:
