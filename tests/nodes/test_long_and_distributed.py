@@ -237,7 +237,8 @@ def _netns_or_skip() -> tuple[str, str]:
 def test_graph_split_over_two_network_namespaces(ros_domain_env: dict[str, str], tmp_path: Path) -> None:
     ns_a, ns_b = _netns_or_skip()
     try:
-        folder = _config(tmp_path, pps_outages_s=[], drive_minutes=5.0)
+        # the world at 2x (the nodes work on its GPS times): the levelling and the first fixes sooner
+        folder = _config(tmp_path, pps_outages_s=[], drive_minutes=5.0, realtime_factor=2.0)
         run = tmp_path / "run"
         (run / "logs").mkdir(parents=True)
         sim_file = prepare_simulation(RunOptions(folder, True, 120.0, startup_lead_s=4.0), run)
