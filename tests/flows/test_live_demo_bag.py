@@ -55,8 +55,13 @@ def _truth(tmp_path: Path) -> object:
     """The simulated drive of the run (its simulation.yaml, pointed at the run's config values)."""
     from insgps_ros.params.simulation import load_drive, load_simulation
 
-    doc = yaml.safe_load((RUN / "simulation.yaml").read_text())
-    doc["simulation"]["ros__parameters"]["config_dir"] = str(_run_config(tmp_path))
+    # the run's values over today's shipped simulation.yaml, as _run_config does for the nodes' files
+    # (report_settle_s came after the recording)
+    doc = yaml.safe_load((ROOT / "config" / "simulation.yaml").read_text())
+    shipped = doc["simulation"]["ros__parameters"]
+    run = yaml.safe_load((RUN / "simulation.yaml").read_text())["simulation"]["ros__parameters"]
+    shipped.update({k: v for k, v in run.items() if k in shipped})
+    shipped["config_dir"] = str(_run_config(tmp_path))
     sim_file = tmp_path / "simulation.yaml"
     sim_file.write_text(yaml.safe_dump(doc))
     return load_drive(load_simulation(sim_file)).trajectory
