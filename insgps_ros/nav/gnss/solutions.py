@@ -357,30 +357,35 @@ class _Linearisation:
             self._above = above
         return self._above
 
-    def _slots(self, rows: npt.NDArray[np.intp]) -> npt.NDArray[np.intp]:
-        self._rows_above()
+    def _slots(self, rows: npt.NDArray[np.intp]) -> npt.NDArray[np.intp] | None:
+        """Where ``rows`` (sorted, above the mask) sit among the satellites above the mask; None
+        when they are all of them (no copy needed: the open-sky case)."""
+        if len(rows) == len(self._rows_above()):
+            return None
         slots = self._slot[rows]
         if np.any(slots < 0):
             raise ValueError("rows below the elevation mask")
         return slots
 
     def atmosphere(self, rows: npt.NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
-        """:func:`_atmosphere_m` of ``rows`` (satellites above the mask)."""
+        """:func:`_atmosphere_m` of ``rows`` (sorted satellites above the mask; read-only arrays)."""
         if self._atmosphere is None:
             above = self._rows_above()
             self._atmosphere = _atmosphere_m(self.site, self.el[above], self.az[above], self._gps_ns,
                                              self._config, self._iono)
         slots = self._slots(rows)
+        if slots is None:
+            return self._atmosphere
         return self._atmosphere[0][slots], self._atmosphere[1][slots]
 
     def pierce_distances(self, rows: npt.NDArray[np.intp]) -> FloatArray:
-        """batch.pierce_point_distances_m of ``rows`` (satellites above the mask)."""
+        """batch.pierce_point_distances_m of ``rows`` (sorted satellites above the mask; read-only)."""
         if self._pierce is None:
             above = self._rows_above()
             self._pierce = batch.pierce_point_distances_m(self.site.lat_rad, self.site.lon_rad,
                                                           self.el[above], self.az[above])
         slots = self._slots(rows)
-        return self._pierce[np.ix_(slots, slots)]
+        return self._pierce if slots is None else self._pierce[np.ix_(slots, slots)]
 
 
 def _spp_once(epoch: ObservationEpoch, data: _SppInput, excluded: frozenset[str], config: SolverConfig,
