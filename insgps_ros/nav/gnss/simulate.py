@@ -325,6 +325,7 @@ def _epoch(store: EphemerisStore, geometry: _Geometry, cfg: SimulationConfig, rx
     bias_s, drift_sps = rx.clock.bias_s, rx.clock.drift_sps
     t_ns = tag_ns - round(bias_s * NS_PER_S)          # true GPS time of reception
     pos, _ = traj(t_ns)
+    around: list[FloatArray] = []   # the antenna at t -/+ _RATE_STEP_NS: one for every satellite
     observations: list[SignalObservation] = []
     for prn in sats:
         now = geometry.at(store, prn, t_ns, pos)
@@ -339,8 +340,10 @@ def _epoch(store: EphemerisStore, geometry: _Geometry, cfg: SimulationConfig, rx
             rx.last_phase_mp.pop(prn, None)
             rx.nlos.pop(prn, None)
             continue
-        before = geometry.at(store, prn, t_ns - _RATE_STEP_NS, traj(t_ns - _RATE_STEP_NS)[0])
-        after = geometry.at(store, prn, t_ns + _RATE_STEP_NS, traj(t_ns + _RATE_STEP_NS)[0])
+        if not around:
+            around = [traj(t_ns - _RATE_STEP_NS)[0], traj(t_ns + _RATE_STEP_NS)[0]]
+        before = geometry.at(store, prn, t_ns - _RATE_STEP_NS, around[0])
+        after = geometry.at(store, prn, t_ns + _RATE_STEP_NS, around[1])
         if before is None or after is None:
             continue
         rng_m, sat_clk, iono_m, tropo_m, el, _ = now
