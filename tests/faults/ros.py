@@ -161,11 +161,11 @@ LAST_FAULT_S = BASE_LOST[1]
 # realtime_factor: the simulated DAQ, PPS and receivers; every node works on the data's GPS times),
 # so the 7 minutes of faults take GRAPH_DURATION_S of wall time (insgps run --duration), with 35 s
 # of the world after the last fault
-REALTIME_FACTOR = 3.0
-GRAPH_DURATION_S = 140.0
-# the simulated DAQ's buffer in seconds of the world (the shipped 10 s would be 3.3 s of wall time at
-# 3x: a node stalled that long by a loaded 2-core machine would lose samples): 15 s of wall time
-DAQ_BUFFER_S = 45.0
+REALTIME_FACTOR = 2.0
+GRAPH_DURATION_S = 210.0
+# the simulated DAQ's buffer in seconds of the world (the shipped 10 s would be 5 s of wall time at
+# 2x: a node stalled that long by a loaded 2-core machine would lose samples)
+DAQ_BUFFER_S = 30.0
 
 
 @dataclass

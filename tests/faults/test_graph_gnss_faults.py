@@ -24,8 +24,8 @@ time, and its corrections then arrive too old for the mechanization):
   it (main 9c06ee8's w-test; before it the position jumped 7 m, every later single-receiver row was
   gated, ins-free for the rest of the base loss, and the error was 5 sigma 5 s after DGPS was back).
 
-The simulated world runs at 3x real time (tests/faults/ros.py REALTIME_FACTOR): seven minutes of
-faults in 140 s of wall time. The same faults on the filter objects alone, without
+The simulated world runs at 2x real time (tests/faults/ros.py REALTIME_FACTOR): seven minutes of
+faults in three and a half minutes of wall time. The same faults on the filter objects alone, without
 the transport: tests/faults/test_gnss_faults.py.
 """
 

@@ -1,6 +1,6 @@
 """The whole graph as separate processes over DDS on simulated hardware (issue 11 items 7, 8).
 
-``insgps run --simulate --record`` for seven minutes of the simulated world at 3x real time (the
+``insgps run --simulate --record`` for seven minutes of the simulated world at 2x real time (the
 session's one shared graph run,
 tests/conftest.py ``faulted_graph``, whose simulated receivers also carry the GPS faults that
 tests/faults/test_graph_gnss_faults.py asserts on): the bag (read with rosbags) holds sensor_msgs/Imu
