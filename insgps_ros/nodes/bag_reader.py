@@ -80,27 +80,22 @@ def _collect(states: list[Any], clocks: list[Any], blocks: list[tuple[int, int, 
 def read_run(bag: Path | None, monitor: Any = None) -> RunData:
     if bag is None:
         return _collect(monitor.states, monitor.clocks, monitor.blocks)
-    from rosbags.rosbag2 import Reader
+    from insgps_ros.io.bags.reader import open_bag
 
-    from insgps_ros.io.bags.typestore import typestore
-
-    store = typestore()
+    # the project's reader: a bag cut short, a hot journal and a message that does not decode give
+    # BagError (a DataError the launcher reports) instead of a storage library's own exception
+    recorded = open_bag(bag)
+    counts = {t: recorded.count(t) for t in recorded.topics}
     states, clocks, blocks = [], [], []
-    counts: dict[str, int] = {}
-    with Reader(bag) as reader:
-        wanted = [
-            c for c in reader.connections if c.topic in (topics.INS_STATE, topics.CLOCK_MODEL, topics.RAW_IMU)
-        ]
-        for c in reader.connections:
-            counts[c.topic] = c.msgcount
-        for conn, _, raw in reader.messages(connections=wanted):
-            msg: Any = store.deserialize_cdr(raw, conn.msgtype)
-            if conn.topic == topics.INS_STATE:
-                states.append(msg)
-            elif conn.topic == topics.CLOCK_MODEL:
-                clocks.append(msg)
-            else:
-                blocks.append((int(msg.sequence), int(msg.first_sample_index), int(msg.num_samples)))
+    wanted = {topics.INS_STATE, topics.CLOCK_MODEL, topics.RAW_IMU} & set(recorded.topics)
+    for m in recorded.messages(wanted):
+        msg: Any = recorded.deserialize(m)
+        if m.topic == topics.INS_STATE:
+            states.append(msg)
+        elif m.topic == topics.CLOCK_MODEL:
+            clocks.append(msg)
+        else:
+            blocks.append((int(msg.sequence), int(msg.first_sample_index), int(msg.num_samples)))
     data = _collect(states, clocks, blocks)
     data.counts = counts
     return data

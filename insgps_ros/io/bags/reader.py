@@ -301,6 +301,8 @@ def _file_messages(path: Path, want: set[str] | None, bag: Bag) -> Iterator[BagM
                 yield BagMessage(conn.topic, conn.msgtype, int(t_ns), data)
     except ReaderError as err:
         raise BagError(f"{path}: cannot read: {err}") from err
+    except Exception as err:  # the storage's own errors (sqlite's CorruptError on a page being written)
+        raise BagError(f"{path}: cannot read: {type(err).__name__}: {err}") from err
 
 
 def _scan_mcap(path: Path, bag: Bag, want: set[str] | None

@@ -113,3 +113,30 @@ def test_single_storage_file_is_a_bag(tmp_path: Path) -> None:
     one = tmp_path / "one.mcap"
     shutil.copy(tmp_path / "b" / "b_0.mcap", one)
     assert sum(1 for _ in open_bag(one).messages()) == 10
+
+
+def test_a_storage_error_while_reading_is_a_bag_error_naming_the_file(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A storage library's own exception in the middle of a file (sqlite's CorruptError when a page
+    is being written, seen reading a bag whose writer was busy) reaches the caller as BagError with
+    the file, not as the library's type: the launcher's report and the CLIs catch DataError."""
+    from insgps_ros.io.bags import reader as bag_reader
+    from insgps_ros.nodes.bag_reader import read_run
+
+    bag = tmp_path / "bag"
+    _record(bag, 20, RecorderSettings(storage="sqlite3"))
+    real = bag_reader.Reader
+
+    class Torn(real):  # type: ignore[misc, valid-type]
+        def messages(self, *args: object, **kwargs: object):  # type: ignore[no-untyped-def]
+            for i, item in enumerate(super().messages(*args, **kwargs)):
+                if i == 5:
+                    raise RuntimeError("database disk image is malformed")
+                yield item
+
+    assert len(list(open_bag(bag).messages())) == 20
+    monkeypatch.setattr(bag_reader, "Reader", Torn)
+    with pytest.raises(BagError, match=r"bag_0\.db3: cannot read: RuntimeError: database disk image is"):
+        list(open_bag(bag).messages())
+    with pytest.raises(BagError, match="malformed"):
+        read_run(bag)
