@@ -57,6 +57,7 @@ import yaml
 
 from insgps_ros.io.atomic import atomic_output
 from insgps_ros.io.errors import DataError
+from insgps_ros.nodes.orphan import LAUNCHER_PID_ENV
 from insgps_ros.nodes.supervisor import EXIT_OK, ProcessSpec, Supervisor
 from insgps_ros.params import realtime
 from insgps_ros.params.files import config_path
@@ -328,6 +329,7 @@ def run(options: RunOptions) -> int:
     sim_proc: subprocess.Popen[str] | None = None
     sim_file: Path | None = None
     env = dict(os.environ)
+    env[LAUNCHER_PID_ENV] = str(os.getpid())   # its nodes stop if this process is killed (nodes/orphan.py)
     if options.simulate:
         try:
             sim_file = prepare_simulation(

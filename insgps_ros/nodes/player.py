@@ -123,6 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     for note in bag.notes:
         print(f"insgps play: note: {note}", file=sys.stderr)
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
+    from insgps_ros.nodes.orphan import stop_when_orphaned
+
+    stop_when_orphaned("player")
     node: Any = Node("player")
     pubs = {t: node.create_publisher(classes[t], t, _qos_of(t, have[t])) for t in wanted}
     clock_pub = node.create_publisher(Clock, CLOCK, qos.EVENTS)

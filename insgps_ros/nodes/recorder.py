@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     counts: dict[str, int] = {}
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.ALL)
+    from insgps_ros.nodes.orphan import stop_when_orphaned
+
+    stop_when_orphaned("recorder")
     node: Any = Node(RECORDER_NODE)  # the name the sensor nodes wait for (nodes/recorder_wait.py)
     subscriptions: dict[str, Any] = {}
     for topic in args.topics:

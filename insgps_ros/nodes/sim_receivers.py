@@ -203,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
+    from insgps_ros.nodes.orphan import stop_when_orphaned
+
+    stop_when_orphaned("sim_receivers")
     streams = Streams(args.simulation)
     vehicle_fd, vehicle_path = open_pty()
     timing_fd, timing_path = open_pty()

@@ -93,6 +93,9 @@ def run_node(
             f"refusing to start: the ROS arguments {args[1:]} do not parse: {err}"
         )
         return EXIT_CONFIG
+    from insgps_ros.nodes.orphan import stop_when_orphaned
+
+    stop_when_orphaned(name)   # after rclpy.init: its SIGTERM handler makes the stop a clean one
     node: Any = Node(name)
     app: NodeApp | None = None
     status = EXIT_OK
