@@ -63,3 +63,16 @@ LATCHED = _reliable(DurabilityPolicy.TRANSIENT_LOCAL, depth=64)
 # The ekf's readers of EVENTS / LATCHED writers: same reliability and durability, queue everything.
 INPUTS = _reliable(DurabilityPolicy.VOLATILE, depth=None)
 LATCHED_INPUTS = _reliable(DurabilityPolicy.TRANSIENT_LOCAL, depth=None)
+
+
+def keep_all_reader(writer_profile: Any) -> Any:
+    """The keep-all reader for a topic whose writers offer ``writer_profile``: :data:`INPUTS` for
+    :data:`EVENTS`, :data:`LATCHED_INPUTS` for :data:`LATCHED`, else the profile itself. The
+    recorder reads so: a burst (a navigation file's ephemerides played at once, 105 at a time)
+    would otherwise overwrite a keep-last queue before its callback takes it (a live replay's bag
+    held 199 of the 421 ephemerides played)."""
+    if writer_profile is LATCHED:
+        return LATCHED_INPUTS
+    if writer_profile is EVENTS:
+        return INPUTS
+    return writer_profile

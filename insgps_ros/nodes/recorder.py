@@ -43,21 +43,6 @@ QOS_OF = {
     topics.IMU: qos.SENSOR,
     topics.ODOMETRY: qos.SENSOR,
 }
-# The recorder subscribes to the keep-last writers of the per-epoch inputs and the ephemerides with
-# keep-all readers (as the ekf does): a burst (a navigation file's ephemerides played at once: 105
-# at a time) would otherwise overwrite its queue before the callback takes it (a live replay's bag
-# held 199 of the 421 ephemerides played). The bag's QoS metadata stays the writers' profile.
-
-
-def subscription_profile(profile: Any) -> Any:
-    """The reader profile for a topic whose writers offer ``profile``."""
-    if profile is qos.LATCHED:
-        return qos.LATCHED_INPUTS
-    if profile is qos.EVENTS:
-        return qos.INPUTS
-    return profile
-
-
 def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -111,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 counts[topic] += 1
 
         subscriptions[topic] = node.create_subscription(cls, topic, callback,
-                                                        subscription_profile(profile), raw=True)
+                                                        qos.keep_all_reader(profile), raw=True)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
